@@ -1,0 +1,60 @@
+cmake_minimum_required(VERSION 3.25)
+project(reorient VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(REORIENT_BUILD_TESTS "Build the unit and integration tests" ON)
+option(REORIENT_WITH_CUDA "Build the CUDA kernels when libtorch has CUDA" OFF)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+# --- dependencies (all Debian 12 packages; scripts/setup.sh installs them) ---------------------
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Torch REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+
+# --- the engine: one static library per module, dependencies pointing one way ---------------
+# core <- geometry <- assets <- (nn, render, sim, ...) <- jobs.  No HTTP, no SQL in engine/.
+include(cmake/ReorientModule.cmake)
+reorient_module(core DEPS Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(reorient_core PUBLIC REORIENT_VERSION="${PROJECT_VERSION}")
+reorient_module(geometry DEPS reorient_core)
+reorient_module(assets DEPS reorient_geometry ${OpenCV_LIBS})
+reorient_module(nn DEPS reorient_geometry ${TORCH_LIBRARIES})
+reorient_module(jobs DEPS reorient_assets reorient_nn)
+add_library(reorient_engine INTERFACE)
+target_link_libraries(reorient_engine INTERFACE reorient_jobs)
+
+# --- server + CLI: the one binary ---------------------------------------------------------------
+file(GLOB REORIENT_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/server/*.cpp)
+list(FILTER REORIENT_SERVER_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+add_library(reorient_server STATIC ${REORIENT_SERVER_SOURCES})
+target_link_libraries(reorient_server PUBLIC reorient_engine ${TORCH_LIBRARIES} PkgConfig::HTTPLIB SQLite::SQLite3)
+target_compile_definitions(reorient_server PUBLIC
+  REORIENT_WEB_DIR="${CMAKE_SOURCE_DIR}/web")
+
+add_executable(reorient server/main.cpp)
+target_link_libraries(reorient PRIVATE reorient_server)
+
+# --- tests --------------------------------------------------------------------------------------
+if(REORIENT_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(cmake/ReorientTest.cmake)
+  file(GLOB REORIENT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*/*_test.cpp)
+  foreach(src ${REORIENT_TEST_SOURCES})
+    reorient_add_test(${src})
+  endforeach()
+endif()

@@ -1,0 +1,52 @@
+// What an engine sees of the world while it runs a job. Engines never know whether they run
+// from the command line (run directory + progress bar) or under the server (store + SSE):
+// both are RunContext backends.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "engine/core/config.h"
+
+namespace reorient {
+
+/// A picture or a point cloud a job publishes for people (dashboard, run directory).
+struct Snapshot {
+  enum class Kind { kCloud, kFrame, kPlot };
+  Kind kind = Kind::kCloud;
+  std::string name;          ///< e.g. "train_pair", "camera_front"
+  std::int64_t step = 0;
+  std::string mime;          ///< "application/x-reorient-cloud", "image/png", "image/jpeg"
+  std::string bytes;         ///< encoded payload (see engine/core/cloud_codec.h for clouds)
+};
+
+class RunContext {
+ public:
+  virtual ~RunContext() = default;
+
+  /// One scalar of the job's learning curves.
+  virtual void metric(std::int64_t step, std::string_view name, double value) = 0;
+  /// Overall progress in [0, 1] and a short status line ("epoch 3/40 loss 0.21").
+  virtual void progress(double fraction, std::string_view message) = 0;
+  /// A line for the job's log.
+  virtual void log(std::string_view line) = 0;
+  /// Publish a snapshot (the latest per name is what viewers show).
+  virtual void snapshot(const Snapshot& snap) = 0;
+  /// Announce a file the engine wrote under artifacts_dir() (relative path).
+  virtual void artifact(const std::string& relative_path) = 0;
+  /// Final figures of the job (summary.json).
+  virtual void summary(const json& figures) = 0;
+  /// True once the job was asked to stop (cancel / SIGTERM): checkpoint and return.
+  virtual bool should_stop() const = 0;
+
+  /// Where engines write files (checkpoints, PLY, PNG, JSON). Exists.
+  virtual std::filesystem::path artifacts_dir() const = 0;
+  /// Set when the job resumes: the checkpoint to continue from.
+  virtual std::optional<std::filesystem::path> resume_from() const { return std::nullopt; }
+};
+
+}  // namespace reorient

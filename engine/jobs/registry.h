@@ -1,0 +1,68 @@
+// The job-kind registry: name -> config schema + defaults + run(). The CLI and the server list
+// and run kinds only through it, so a new kind appears everywhere once it is registered.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "engine/core/config.h"
+#include "engine/core/run_context.h"
+
+namespace reorient {
+
+struct JobKind {
+  std::string name;         ///< "encoder.train"
+  std::string description;  ///< one line
+  /// JSON schema of the config (with defaults).
+  std::function<json()> schema;
+  /// Resolved config: defaults filled in. Throws ConfigError with a `config.`-prefixed path.
+  std::function<json(const json& config)> resolve;
+  /// Runs the job on a resolved config. Throws RunError (or anything) on failure.
+  std::function<void(const json& config, RunContext& ctx)> run;
+};
+
+/// A validated job: kind + resolved config (+ optional user label).
+struct JobSpec {
+  std::string kind;
+  json config;
+  std::string name;
+  json to_json() const;
+};
+
+class JobRegistry {
+ public:
+  /// Registers a kind whose config is the struct C and whose engine is
+  /// `void run(const C&, RunContext&)`.
+  template <class C>
+  void add(std::string name, std::string description,
+           std::function<void(const C&, RunContext&)> run) {
+    JobKind k;
+    k.name = name;
+    k.description = std::move(description);
+    k.schema = [] { return config::schema<C>(); };
+    k.resolve = [](const json& j) { return config::to_json(config::parse<C>(j, "config")); };
+    k.run = [run](const json& j, RunContext& ctx) { run(config::parse<C>(j, "config"), ctx); };
+    add_kind(std::move(k));
+  }
+  void add_kind(JobKind kind);
+
+  const JobKind* find(const std::string& name) const;
+  std::vector<std::string> names() const;
+
+  /// Validates a spec document {"kind": ..., "config": {...}, "name": ...}. Throws ConfigError
+  /// naming the field (`kind`, `config.optimizer.lr`, ...).
+  JobSpec validate(const json& spec) const;
+
+  /// Every kind with its description, schema and defaults (what `reorient kinds` prints).
+  json describe() const;
+
+ private:
+  std::map<std::string, JobKind> kinds_;
+};
+
+/// The registry with every built-in kind of this build.
+const JobRegistry& builtin_registry();
+
+}  // namespace reorient
