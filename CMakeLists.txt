@@ -26,14 +26,17 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # --- the engine: one static library per module, dependencies pointing one way ---------------
-# core <- geometry <- assets <- (nn, render, sim, ...) <- jobs.  No HTTP, no SQL in engine/.
+# core <- geometry <- assets, plot, nn <- learn <- eval <- jobs.  No HTTP, no SQL in engine/.
 include(cmake/ReorientModule.cmake)
 reorient_module(core DEPS Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(reorient_core PUBLIC REORIENT_VERSION="${PROJECT_VERSION}")
 reorient_module(geometry DEPS reorient_core)
 reorient_module(assets DEPS reorient_geometry ${OpenCV_LIBS})
+reorient_module(plot DEPS reorient_core ${OpenCV_LIBS})
 reorient_module(nn DEPS reorient_geometry ${TORCH_LIBRARIES})
-reorient_module(jobs DEPS reorient_assets reorient_nn)
+reorient_module(learn DEPS reorient_nn reorient_assets reorient_plot)
+reorient_module(eval DEPS reorient_learn)
+reorient_module(jobs DEPS reorient_eval)
 add_library(reorient_engine INTERFACE)
 target_link_libraries(reorient_engine INTERFACE reorient_jobs)
 
@@ -41,12 +44,16 @@ target_link_libraries(reorient_engine INTERFACE reorient_jobs)
 file(GLOB REORIENT_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/server/*.cpp)
 list(FILTER REORIENT_SERVER_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 add_library(reorient_server STATIC ${REORIENT_SERVER_SOURCES})
-target_link_libraries(reorient_server PUBLIC reorient_engine ${TORCH_LIBRARIES} PkgConfig::HTTPLIB SQLite::SQLite3)
+target_link_libraries(reorient_server PUBLIC reorient_bench reorient_engine ${TORCH_LIBRARIES} PkgConfig::HTTPLIB SQLite::SQLite3)
 target_compile_definitions(reorient_server PUBLIC
   REORIENT_WEB_DIR="${CMAKE_SOURCE_DIR}/web")
 
+file(GLOB REORIENT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)
+add_library(reorient_bench STATIC ${REORIENT_BENCH_SOURCES})
+target_link_libraries(reorient_bench PUBLIC reorient_engine ${TORCH_LIBRARIES})
+
 add_executable(reorient server/main.cpp)
-target_link_libraries(reorient PRIVATE reorient_server)
+target_link_libraries(reorient PRIVATE reorient_server reorient_bench)
 
 # --- tests --------------------------------------------------------------------------------------
 if(REORIENT_BUILD_TESTS)

@@ -3,6 +3,7 @@
 # skip when it is absent; the `reorient` binary through REORIENT_BINARY.
 function(reorient_add_test src)
   get_filename_component(name ${src} NAME_WE)
+  string(REGEX REPLACE "_test$" "" name ${name})
   get_filename_component(dir ${src} DIRECTORY)
   get_filename_component(module ${dir} NAME)
   set(target test_${module}_${name})

@@ -1,2 +1,3 @@
-#include <cstdio>
-int main() { std::puts("reorient"); return 0; }
+#include "server/cli.h"
+
+int main(int argc, char** argv) { return reorient::cli::main(argc, argv); }

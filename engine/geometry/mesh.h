@@ -32,7 +32,10 @@ struct Mesh {
   std::vector<Eigen::Vector3f> vertex_colors;  ///< empty, or one per vertex
   std::vector<Eigen::Vector3f> face_colors;    ///< empty, or one per face
   std::vector<Eigen::Vector2f> uvs;            ///< texture coordinates
-  std::vector<Eigen::Vector3i> face_uvs;       ///< empty, or one uv-index triple per face
+  /// Empty, or one uv-index triple per face; a triple of -1 marks a face without texture
+  /// coordinates (it takes its colour from the next source down, as append() produces when
+  /// only one side is textured).
+  std::vector<Eigen::Vector3i> face_uvs;
   std::shared_ptr<const Texture> texture;      ///< null when untextured
   Eigen::Vector3f default_color{0.6f, 0.6f, 0.6f};
 
@@ -68,6 +71,11 @@ EdgeReport edge_report(const Mesh& mesh, float weld_tolerance = 1e-6f);
 
 /// Colour of face f at barycentric coordinates (b1, b2) (b0 = 1 - b1 - b2).
 Eigen::Vector3f color_at(const Mesh& mesh, std::size_t f, float b1, float b2);
+
+/// One colour per vertex: the vertex colours when present; otherwise the mean over the
+/// vertex's face corners of the texture at the corner's uv (textured faces), of the face colour,
+/// or of default_color; default_color for a vertex no face uses.
+std::vector<Eigen::Vector3f> per_vertex_colors(const Mesh& mesh);
 
 /// n points uniformly distributed over the surface (faces chosen proportionally to area,
 /// uniform barycentric coordinates), coloured by color_at. Deterministic for a given rng state.

@@ -88,6 +88,26 @@ enum class OcclusionMode {
 /// One-sided occlusion of the curriculum: remove `fraction` (in [0, 1)) of the points, those
 /// farthest along a uniformly random direction (plane cut), or those on the side facing away
 /// from a random viewpoint (visible-side cut). At least one point is kept.
+///
+/// Exactly k = min(round(fraction * N), N - 1) points are removed; the kept points keep their
+/// order. Throws std::invalid_argument for an empty cloud or a fraction outside [0, 1).
+///  * kPlane: a quantile cut -- the k points farthest along a uniformly random direction (the
+///    far side of a plane with that normal).
+///  * kVisibleSide: an approximation of camera self-occlusion. A camera sits far away in a
+///    uniformly random direction d from the cloud; the points are projected onto the image plane orthogonal to d and
+///    binned on a square grid whose cell is twice the spacing of the visible layer (derived from
+///    the projected extent and N: ~N/2 points over it). In each cell the point nearest the
+///    camera is visible and so is everything within a depth band behind it; points deeper than
+///    the band are hidden. The band is chosen so that exactly k points are removed (the k
+///    largest depths behind their cell's nearest point: the limit of bisecting the band). If
+///    fewer than k points lie behind a nearer point even at a zero band, the remainder are the
+///    farthest from the camera along d.
 PointCloud occlude(const PointCloud& cloud, double fraction, OcclusionMode mode, Rng& rng);
+
+/// The kVisibleSide cut for a given camera: `to_camera` (need not be unit; throws on zero) points
+/// from the cloud towards a camera far away. occlude(kVisibleSide) calls this with a uniformly
+/// random direction.
+PointCloud occlude_visible_side(const PointCloud& cloud, double fraction,
+                                const Eigen::Vector3d& to_camera);
 
 }  // namespace reorient

@@ -1,9 +1,17 @@
 #include "engine/jobs/builtin.h"
 
+#include "engine/assets/sample_job.h"
+#include "engine/jobs/encoder_jobs.h"
 #include "engine/jobs/registry.h"
 
 namespace reorient {
 
-void register_builtin_kinds(JobRegistry* registry) { (void)registry; }
+void register_builtin_kinds(JobRegistry* r) {
+  r->add<AssetsSampleConfig>(
+      "assets.sample",
+      "Sample an object's coloured surface cloud at an orientation; write PLY + PNG preview",
+      run_assets_sample);
+  register_encoder_kinds(r);
+}
 
 }  // namespace reorient

@@ -1,0 +1,68 @@
+#include "bench/benchmarks.h"
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+
+namespace reorient::bench {
+
+const std::vector<Benchmark>& all() {
+  static const std::vector<Benchmark> list = {
+      {"blas",
+       "reorient bench blas [--sizes 256,512,1024]\n"
+       "  sgemm through libtorch (torch::mm, float32): GFLOP/s per matrix size and thread count.\n"
+       "  The machine's measured sgemm rate is the roofline other benchmarks compare against.",
+       bench_blas},
+      {"sample",
+       "reorient bench sample [--points 1024]\n"
+       "  area-weighted coloured surface sampling: clouds/s and points/s for every procedural\n"
+       "  object (this is what each training pair costs on the data side).",
+       bench_sample},
+  };
+  return list;
+}
+
+void emit(const std::string& bench, json m) {
+  json line = json::object();
+  line["bench"] = bench;
+  for (auto it = m.begin(); it != m.end(); ++it) line[it.key()] = it.value();
+  std::cout << line.dump() << std::endl;
+}
+
+double time_per_call(const std::function<void()>& f, double min_seconds, int min_calls) {
+  using clock = std::chrono::steady_clock;
+  f();  // warm-up
+  int calls = 0;
+  const auto start = clock::now();
+  double elapsed = 0;
+  while (calls < min_calls || elapsed < min_seconds) {
+    f();
+    ++calls;
+    elapsed = std::chrono::duration<double>(clock::now() - start).count();
+  }
+  return elapsed / calls;
+}
+
+int main(int argc, char** argv) {
+  auto usage = [] {
+    std::fputs("usage: reorient bench NAME [options]\n\nbenchmarks:\n", stdout);
+    for (const auto& b : all()) std::printf("  %s\n", b.help.c_str());
+  };
+  if (argc < 3 || std::string(argv[2]) == "--help" || std::string(argv[2]) == "-h") {
+    usage();
+    return argc < 3 ? 2 : 0;
+  }
+  const std::string name = argv[2];
+  std::vector<std::string> args(argv + 3, argv + argc);
+  for (const auto& b : all()) {
+    if (b.name != name) continue;
+    for (const auto& a : args)
+      if (a == "--help" || a == "-h") return std::printf("%s\n", b.help.c_str()), 0;
+    return b.run(args);
+  }
+  std::fprintf(stderr, "reorient bench: unknown benchmark \"%s\"\n", name.c_str());
+  usage();
+  return 2;
+}
+
+}  // namespace reorient::bench

@@ -1,0 +1,35 @@
+// `reorient bench NAME [options]`: benchmarks compiled into the binary. Each prints one JSON
+// object per measurement on stdout (one line each), so runs can be compared and plotted.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "engine/core/config.h"
+
+namespace reorient::bench {
+
+struct Benchmark {
+  std::string name;
+  std::string help;  ///< usage and what it measures
+  std::function<int(const std::vector<std::string>& args)> run;
+};
+
+/// Every benchmark of this build.
+const std::vector<Benchmark>& all();
+
+/// Prints one measurement as a JSON line (adds "bench": name).
+void emit(const std::string& bench, json measurement);
+
+/// Seconds per call of f, timed over at least `min_seconds` after one warm-up call.
+double time_per_call(const std::function<void()>& f, double min_seconds = 0.5, int min_calls = 3);
+
+/// Entry point of `reorient bench`.
+int main(int argc, char** argv);
+
+// Individual benchmarks (one file each).
+int bench_blas(const std::vector<std::string>& args);
+int bench_sample(const std::vector<std::string>& args);
+
+}  // namespace reorient::bench

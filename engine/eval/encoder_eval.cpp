@@ -1,0 +1,171 @@
+#include "engine/eval/encoder_eval.h"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "engine/core/fs.h"
+#include "engine/plot/plot.h"
+
+namespace reorient::eval {
+
+EvalReport evaluate_encoder(nn::PointNet2Encoder& model, const learn::PairSampler& sampler,
+                            const EncoderEvalSettings& s) {
+  torch::NoGradGuard no_grad;
+  const bool was_training = model->is_training();
+  model->eval();
+  EvalReport report;
+  for (std::size_t o = 0; o < sampler.num_objects(); ++o) {
+    for (std::size_t li = 0; li < s.occlusion_levels.size(); ++li) {
+      const double level = s.occlusion_levels[li];
+      Rng rng(s.seed + 7919 * o + 104729 * li);
+      std::vector<learn::PairPlan> plan;
+      for (int i = 0; i < s.pairs_per_object; ++i)
+        plan.push_back({static_cast<int>(o), i % sampler.angle_bins(), rng.bernoulli(level)});
+      EvalCell cell;
+      cell.object = sampler.object(o).name;
+      cell.occlusion = level;
+      const Rng base = rng.split(1);
+      for (std::size_t b = 0; b < plan.size(); b += s.batch_size) {
+        const std::size_t e = std::min(plan.size(), b + static_cast<std::size_t>(s.batch_size));
+        const learn::PairBatch batch = sampler.make_batch(plan, b, e, base);
+        const auto z = model->forward(torch::cat({batch.clouds1, batch.clouds2}, 0));
+        const auto n = static_cast<std::int64_t>(e - b);
+        const auto d = (z.slice(0, 0, n) - z.slice(0, n, 2 * n)).norm(2, 1).to(torch::kFloat64);
+        const auto a = batch.angle.to(torch::kFloat64);
+        for (std::int64_t k = 0; k < n; ++k) {
+          cell.distance.push_back(d[k].item<double>());
+          cell.angle.push_back(a[k].item<double>());
+        }
+      }
+      cell.pearson = stats::pearson(cell.angle, cell.distance);
+      cell.spearman = stats::spearman(cell.angle, cell.distance);
+      cell.mae = stats::mean_absolute_error(cell.distance, cell.angle);
+      cell.calibration = stats::bin_by(cell.angle, cell.distance, 0, M_PI, sampler.angle_bins());
+      report.cells.push_back(std::move(cell));
+    }
+  }
+  if (was_training) model->train();
+  return report;
+}
+
+EvalCell EvalReport::pooled(double level, const std::vector<std::string>& objects) const {
+  EvalCell p;
+  p.object = "pooled";
+  p.occlusion = level;
+  int bins = 16;
+  for (const auto& c : cells) {
+    if (std::abs(c.occlusion - level) > 1e-12) continue;
+    if (!objects.empty() && std::find(objects.begin(), objects.end(), c.object) == objects.end())
+      continue;
+    p.angle.insert(p.angle.end(), c.angle.begin(), c.angle.end());
+    p.distance.insert(p.distance.end(), c.distance.begin(), c.distance.end());
+    bins = static_cast<int>(c.calibration.centre.size());
+  }
+  p.pearson = stats::pearson(p.angle, p.distance);
+  p.spearman = stats::spearman(p.angle, p.distance);
+  p.mae = stats::mean_absolute_error(p.distance, p.angle);
+  p.calibration = stats::bin_by(p.angle, p.distance, 0, M_PI, std::max(1, bins));
+  return p;
+}
+
+namespace {
+
+json nan_to_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json cell_json(const EvalCell& c) {
+  json j = json::object();
+  j["object"] = c.object;
+  j["occlusion"] = c.occlusion;
+  j["pairs"] = c.angle.size();
+  j["pearson"] = nan_to_null(c.pearson);
+  j["spearman"] = nan_to_null(c.spearman);
+  j["mae_rad"] = nan_to_null(c.mae);
+  json cal = json::array();
+  for (std::size_t b = 0; b < c.calibration.centre.size(); ++b)
+    cal.push_back({{"angle", c.calibration.centre[b]},
+                   {"mean", nan_to_null(c.calibration.mean[b])},
+                   {"std", nan_to_null(c.calibration.stddev[b])},
+                   {"count", c.calibration.count[b]}});
+  j["calibration"] = cal;
+  return j;
+}
+
+std::vector<double> levels_of(const EvalReport& r) {
+  std::vector<double> levels;
+  for (const auto& c : r.cells)
+    if (std::find(levels.begin(), levels.end(), c.occlusion) == levels.end())
+      levels.push_back(c.occlusion);
+  return levels;
+}
+
+}  // namespace
+
+json EvalReport::to_json() const {
+  json out = json::object();
+  json per = json::array();
+  for (const auto& c : cells) per.push_back(cell_json(c));
+  out["cells"] = per;
+  json pooled_levels = json::array();
+  for (double l : levels_of(*this)) pooled_levels.push_back(cell_json(pooled(l)));
+  out["pooled"] = pooled_levels;
+  return out;
+}
+
+std::vector<std::string> write_eval_outputs(const EvalReport& report,
+                                            const std::filesystem::path& dir,
+                                            const std::string& prefix) {
+  std::vector<std::string> written;
+  std::ostringstream ev, cal;
+  ev << "object,occlusion,pearson,spearman,mae_rad,pairs\n";
+  cal << "object,occlusion,bin_centre_rad,mean_distance,std_distance,count\n";
+  auto add = [&](const EvalCell& c) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%s,%.3f,%.6f,%.6f,%.6f,%zu\n", c.object.c_str(), c.occlusion,
+                  c.pearson, c.spearman, c.mae, c.angle.size());
+    ev << buf;
+    for (std::size_t b = 0; b < c.calibration.centre.size(); ++b) {
+      std::snprintf(buf, sizeof buf, "%s,%.3f,%.6f,%.6f,%.6f,%zu\n", c.object.c_str(), c.occlusion,
+                    c.calibration.centre[b], c.calibration.mean[b], c.calibration.stddev[b],
+                    c.calibration.count[b]);
+      cal << buf;
+    }
+  };
+  for (const auto& c : report.cells) add(c);
+  for (double l : levels_of(report)) add(report.pooled(l));
+  write_file_atomic(dir / (prefix + "eval.csv"), ev.str());
+  write_file_atomic(dir / (prefix + "calibration.csv"), cal.str());
+  written.push_back(prefix + "eval.csv");
+  written.push_back(prefix + "calibration.csv");
+
+  for (double level : levels_of(report)) {
+    plot::Figure fig;
+    char title[128];
+    std::snprintf(title, sizeof title, "Calibration: latent distance vs geodesic angle (occlusion p = %.1f)", level);
+    fig.title = title;
+    fig.xlabel = "geodesic angle between orientations (rad)";
+    fig.ylabel = "embedding distance";
+    fig.diagonal = true;
+    fig.xlim = std::array<double, 2>{0, M_PI};
+    int i = 0;
+    for (const auto& c : report.cells) {
+      if (std::abs(c.occlusion - level) > 1e-12) continue;
+      plot::Series s;
+      char name[128];
+      std::snprintf(name, sizeof name, "%s (r = %.3f)", c.object.c_str(), c.pearson);
+      s.name = name;
+      s.x = c.calibration.centre;
+      s.y = c.calibration.mean;
+      s.yerr = c.calibration.stddev;
+      s.marker = i++;
+      fig.series.push_back(s);
+    }
+    char file[64];
+    std::snprintf(file, sizeof file, "calibration_occ%.1f.png", level);
+    plot::write_png(plot::render(fig), dir / (prefix + file));
+    written.push_back(prefix + file);
+  }
+  return written;
+}
+
+}  // namespace reorient::eval

@@ -1,0 +1,32 @@
+// Checkpoints of torch modules + optimiser + a JSON header, written atomically (temp file,
+// fsync, rename): a checkpoint is never half-written. And the PyTorch-interop export.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <string>
+
+#include "engine/core/config.h"
+
+namespace reorient::learn {
+
+/// Saves module parameters and buffers, the optimiser state (may be null) and `meta` (JSON).
+void save_checkpoint(const std::filesystem::path& path, const torch::nn::Module& module,
+                     const torch::optim::Optimizer* optimizer, const json& meta);
+
+/// The JSON header of a checkpoint without loading its tensors. Throws RunError naming the file.
+json read_checkpoint_meta(const std::filesystem::path& path);
+
+/// Loads what save_checkpoint wrote into `module` (and `optimizer` when non-null) and returns
+/// the meta JSON. Throws RunError naming the file when it is missing, corrupt or does not match
+/// the module's parameters.
+json load_checkpoint(const std::filesystem::path& path, torch::nn::Module& module,
+                     torch::optim::Optimizer* optimizer);
+
+/// The module's state_dict (parameters and buffers by dotted name, as PyTorch names them) as a
+/// pickled dict of tensors (torch::pickle_save): `torch.load(path)` in Python returns it, and
+/// `model.load_state_dict(...)` of a PyTorch model with the same names loads it.
+void export_state_dict(const std::filesystem::path& path, const torch::nn::Module& module);
+
+}  // namespace reorient::learn

@@ -1,0 +1,220 @@
+// The `reorient` command line: serve, run, kinds, bench, version.
+#include "server/cli.h"
+
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+#include <thread>
+
+#include "bench/benchmarks.h"
+#include "engine/core/fs.h"
+#include "engine/jobs/registry.h"
+#include "engine/jobs/run_dir.h"
+#include "server/cli_args.h"
+#include "server/http_server.h"
+#include "server/version.h"
+
+namespace reorient::cli {
+namespace {
+
+const char* kMainHelp = R"(reorient: experiment server for rotation-aware point-cloud embeddings
+
+usage: reorient <command> [options]
+
+commands:
+  serve     run the HTTP/JSON server and the dashboard
+  run       run one job in the foreground and write its run directory
+  kinds     print every job kind with its config schema and defaults (JSON)
+  bench     run a benchmark (one JSON object per measurement)
+  version   print the version (JSON)
+
+`reorient <command> --help` describes a command.
+)";
+
+const char* kServeHelp = R"(usage: reorient serve [--host 127.0.0.1] [--port 8080] [--data ./data]
+                     [--max-jobs N] [--token T] [--public-read] [--web DIR]
+
+Serves the REST API under /api and the dashboard at /.
+  --host         address to bind (default 127.0.0.1; a non-loopback address requires --token)
+  --port         TCP port (default 8080; 0 picks a free one)
+  --data         data directory: job store and run directories (default ./data)
+  --max-jobs     jobs running at once (default: number of cores / 2, at least 1)
+  --token        Bearer token required for mutating requests
+  --public-read  with --token: allow read-only requests without the token
+  --web          directory of the built dashboard (default: the source tree's web/dist)
+)";
+
+const char* kRunHelp = R"(usage: reorient run SPEC.json [--set config.path=value]... [--out DIR] [--resume CKPT]
+
+Validates the spec ({"kind": ..., "config": {...}}), applies the overrides, runs the job in the
+foreground and writes the run directory:
+  DIR/spec.json     the resolved spec (defaults filled in)
+  DIR/metrics.csv   step,name,value,wall_time
+  DIR/summary.json  the job's final figures
+  DIR/artifacts/    checkpoints, PLY, PNG, JSON
+  --set      override one field, e.g. --set config.num_points=2048 (value parsed as JSON,
+             else taken as a string); repeatable
+  --out      run directory (default runs/<kind>-<YYYYmmdd-HHMMSS>)
+  --resume   continue from a checkpoint written by an earlier run of the same job
+exit status: 0 success, 2 invalid spec (the message names the field path), 1 failed run.
+)";
+
+const char* kKindsHelp = R"(usage: reorient kinds [NAME]
+
+Prints every job kind (or one) with its description, JSON schema and defaults, as JSON.
+)";
+
+const char* kVersionHelp = R"(usage: reorient version
+
+Prints name, version, libtorch version and build type as JSON.
+)";
+
+void on_signal(int) { RunDirContext::request_stop(); }
+
+std::string default_out(const std::string& kind) {
+  char buf[32];
+  std::time_t t = std::time(nullptr);
+  std::strftime(buf, sizeof buf, "%Y%m%d-%H%M%S", std::localtime(&t));
+  return "runs/" + kind + "-" + buf;
+}
+
+int cmd_run(int argc, char** argv) {
+  Args args(argc, argv, 2, {"set", "out", "resume"}, {});
+  if (args.has("help")) return std::fputs(kRunHelp, stdout), 0;
+  if (args.positionals().size() != 1) throw UsageError("run expects one SPEC.json file");
+  const std::string spec_path = args.positionals()[0];
+
+  json doc;
+  try {
+    doc = json::parse(read_file(spec_path));
+  } catch (const json::parse_error& e) {
+    std::fprintf(stderr, "reorient: %s: invalid JSON: %s\n", spec_path.c_str(), e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "reorient: %s\n", e.what());
+    return 2;
+  }
+  JobSpec spec;
+  try {
+    for (const auto& s : args.all("set")) config::apply_override(&doc, s);
+    spec = builtin_registry().validate(doc);
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "reorient: invalid spec %s: %s\n", spec_path.c_str(), e.what());
+    return 2;
+  }
+  const JobKind* kind = builtin_registry().find(spec.kind);
+
+  RunDirContext::Options opts;
+  opts.progress_bar = ::isatty(STDERR_FILENO);
+  if (args.has("resume")) {
+    opts.resume_from = args.get("resume");
+    if (!std::filesystem::exists(*opts.resume_from)) {
+      std::fprintf(stderr, "reorient: --resume: no such checkpoint %s\n", opts.resume_from->c_str());
+      return 2;
+    }
+  }
+  const std::string out = args.get("out", default_out(spec.kind));
+  RunDirContext ctx(out, spec, opts);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  std::fprintf(stderr, "reorient: running %s -> %s\n", spec.kind.c_str(), out.c_str());
+  try {
+    kind->run(spec.config, ctx);
+  } catch (const std::exception& e) {
+    ctx.finish("failed", e.what());
+    std::fprintf(stderr, "reorient: job failed: %s\n", e.what());
+    return 1;
+  }
+  const bool stopped = ctx.should_stop();
+  ctx.finish(stopped ? "cancelled" : "succeeded");
+  std::fprintf(stderr, "reorient: %s: %s/summary.json\n", stopped ? "cancelled" : "done",
+               out.c_str());
+  return stopped ? 1 : 0;
+}
+
+int cmd_kinds(int argc, char** argv) {
+  Args args(argc, argv, 2, {}, {});
+  if (args.has("help")) return std::fputs(kKindsHelp, stdout), 0;
+  json all = builtin_registry().describe();
+  if (args.positionals().empty()) {
+    std::cout << all.dump(2) << "\n";
+    return 0;
+  }
+  for (const auto& k : all)
+    if (k["kind"] == args.positionals()[0]) return std::cout << k.dump(2) << "\n", 0;
+  throw UsageError("unknown kind \"" + args.positionals()[0] + "\"");
+}
+
+int cmd_version(int argc, char** argv) {
+  Args args(argc, argv, 2, {}, {});
+  if (args.has("help")) return std::fputs(kVersionHelp, stdout), 0;
+  std::cout << version_info().dump(2) << "\n";
+  return 0;
+}
+
+HttpServer* g_server = nullptr;
+void on_serve_signal(int) {
+  if (g_server) g_server->stop();
+}
+
+int cmd_serve(int argc, char** argv) {
+  Args args(argc, argv, 2, {"host", "port", "data", "max-jobs", "token", "web"}, {"public-read"});
+  if (args.has("help")) return std::fputs(kServeHelp, stdout), 0;
+  ServerOptions o;
+  o.host = args.get("host", o.host);
+  o.port = args.get_int("port", 8080, 0, 65535);
+  o.data_dir = args.get("data", "data");
+  const int cores = static_cast<int>(std::thread::hardware_concurrency());
+  o.max_jobs = args.get_int("max-jobs", std::max(1, cores / 2), 1, 1024);
+  o.token = args.get("token");
+  o.public_read = args.has("public-read");
+  o.web_dir = args.get("web", std::string(REORIENT_WEB_DIR) + "/dist");
+  try {
+    check_server_options(o);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  std::filesystem::create_directories(o.data_dir);
+  HttpServer server(o);
+  const int port = server.bind();
+  g_server = &server;
+  std::signal(SIGINT, on_serve_signal);
+  std::signal(SIGTERM, on_serve_signal);
+  std::printf("reorient %s serving on http://%s:%d/  (dashboard: http://%s:%d/)\n", REORIENT_VERSION,
+              o.host.c_str(), port, o.host.c_str(), port);
+  std::fflush(stdout);
+  server.serve();
+  g_server = nullptr;
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fputs(kMainHelp, stderr);
+    return 2;
+  }
+  const std::string cmd = argv[1];
+  try {
+    if (cmd == "-h" || cmd == "--help" || cmd == "help") return std::fputs(kMainHelp, stdout), 0;
+    if (cmd == "run") return cmd_run(argc, argv);
+    if (cmd == "serve") return cmd_serve(argc, argv);
+    if (cmd == "kinds") return cmd_kinds(argc, argv);
+    if (cmd == "version" || cmd == "--version") return cmd_version(argc, argv);
+    if (cmd == "bench") return bench::main(argc, argv);
+    throw UsageError("unknown command \"" + cmd + "\" (serve, run, kinds, bench, version)");
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "reorient %s: %s\n(see reorient %s --help)\n", cmd.c_str(), e.what(),
+                 cmd.c_str());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "reorient %s: %s\n", cmd.c_str(), e.what());
+    return 1;
+  }
+}
+
+}  // namespace reorient::cli

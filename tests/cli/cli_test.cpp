@@ -1,0 +1,167 @@
+// End-to-end tests of the `reorient` binary: the commands a user types.
+#include <gtest/gtest.h>
+#include <httplib.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "engine/core/config.h"
+#include "engine/core/fs.h"
+#include "engine/geometry/ply.h"
+
+namespace reorient {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int status;
+  std::string output;  // stdout + stderr
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string(REORIENT_BINARY) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+  const int st = pclose(p);
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
+}
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("reorient_cli_" + name + "_" + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+TEST(Cli, VersionAndHelp) {
+  Result v = run("version");
+  ASSERT_EQ(v.status, 0) << v.output;
+  EXPECT_EQ(json::parse(v.output)["name"], "reorient");
+  for (const char* cmd : {"serve", "run", "kinds", "bench", "version"}) {
+    Result h = run(std::string(cmd) + " --help");
+    EXPECT_EQ(h.status, 0) << cmd << ": " << h.output;
+    EXPECT_NE(h.output.find("usage"), std::string::npos) << cmd;
+  }
+  EXPECT_EQ(run("frobnicate").status, 2);
+  EXPECT_EQ(run("run --bogus x").status, 2);
+}
+
+TEST(Cli, KindsListsAssetsSampleWithSchema) {
+  Result k = run("kinds");
+  ASSERT_EQ(k.status, 0) << k.output;
+  const json all = json::parse(k.output);
+  bool found = false;
+  for (const auto& kind : all)
+    if (kind["kind"] == "assets.sample") {
+      found = true;
+      EXPECT_EQ(kind["schema"]["type"], "object");
+      EXPECT_TRUE(kind["defaults"].contains("num_points"));
+    }
+  EXPECT_TRUE(found);
+}
+
+TEST(Cli, RunAssetsSampleWritesTheRunDirectory) {
+  const fs::path d = temp_dir("run");
+  write_file_atomic(d / "spec.json", R"({"kind":"assets.sample","config":{"object":"pear"}})");
+  Result r = run("run " + (d / "spec.json").string() + " --set config.num_points=500 --set config.seed=3 --out " +
+                 (d / "out").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const json spec = json::parse(read_file(d / "out/spec.json"));
+  EXPECT_EQ(spec["config"]["num_points"], 500);
+  EXPECT_EQ(spec["config"]["object"], "pear");
+  EXPECT_EQ(json::parse(read_file(d / "out/summary.json"))["status"], "succeeded");
+  EXPECT_EQ(read_file(d / "out/metrics.csv").rfind("step,name,value,wall_time", 0), 0u);
+  const PointCloud c = read_ply(d / "out/artifacts/cloud.ply");
+  EXPECT_EQ(c.size(), 500u);
+  EXPECT_TRUE(fs::exists(d / "out/artifacts/preview.png"));
+  fs::remove_all(d);
+}
+
+TEST(Cli, InvalidSpecExitsTwoNamingTheField) {
+  const fs::path d = temp_dir("bad");
+  write_file_atomic(d / "spec.json", R"({"kind":"assets.sample","config":{"num_points":-1}})");
+  Result r = run("run " + (d / "spec.json").string() + " --out " + (d / "out").string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("config.num_points"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "out")) << "an invalid spec must not create a run directory";
+
+  write_file_atomic(d / "broken.json", "{\"kind\": ");
+  r = run("run " + (d / "broken.json").string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("invalid JSON"), std::string::npos) << r.output;
+
+  r = run("run " + (d / "spec.json").string() + " --set config.object=banana --set config.num_points=5");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("config.object"), std::string::npos) << r.output;
+
+  r = run("run " + (d / "missing.json").string());
+  EXPECT_EQ(r.status, 2);
+  fs::remove_all(d);
+}
+
+TEST(Cli, ServeAnswersHealthVersionKindsAndThePage) {
+  const fs::path d = temp_dir("serve");
+  int out_pipe[2];
+  ASSERT_EQ(pipe(out_pipe), 0);
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    dup2(out_pipe[1], STDOUT_FILENO);
+    close(out_pipe[0]);
+    execl(REORIENT_BINARY, REORIENT_BINARY, "serve", "--port", "0", "--data",
+          (d / "data").c_str(), nullptr);
+    _exit(127);
+  }
+  close(out_pipe[1]);
+  std::string line;
+  char ch;
+  while (read(out_pipe[0], &ch, 1) == 1 && ch != '\n') line += ch;
+  const auto pos = line.find("127.0.0.1:");
+  ASSERT_NE(pos, std::string::npos) << line;
+  const int port = std::stoi(line.substr(pos + 10));
+
+  httplib::Client cli("127.0.0.1", port);
+  cli.set_connection_timeout(5);
+  auto h = cli.Get("/api/health");
+  ASSERT_TRUE(h);
+  EXPECT_EQ(h->status, 200);
+  EXPECT_EQ(json::parse(h->body)["status"], "ok");
+  auto v = cli.Get("/api/version");
+  ASSERT_TRUE(v);
+  EXPECT_EQ(json::parse(v->body)["name"], "reorient");
+  auto k = cli.Get("/api/kinds");
+  ASSERT_TRUE(k);
+  EXPECT_TRUE(json::parse(k->body).is_array());
+  auto page = cli.Get("/");
+  ASSERT_TRUE(page);
+  EXPECT_NE(page->body.find("reorient"), std::string::npos);
+  auto missing = cli.Get("/api/nope");
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->status, 404);
+  EXPECT_EQ(missing->get_header_value("Content-Type"), "application/problem+json");
+
+  kill(pid, SIGTERM);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0);
+  close(out_pipe[0]);
+  fs::remove_all(d);
+}
+
+TEST(Cli, ServeRefusesANonLoopbackHostWithoutToken) {
+  Result r = run("serve --host 0.0.0.0 --port 0");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("--token"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace reorient

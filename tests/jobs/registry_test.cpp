@@ -1,0 +1,88 @@
+#include "engine/jobs/registry.h"
+
+#include <gtest/gtest.h>
+
+namespace reorient {
+namespace {
+
+struct ToyConfig {
+  int steps = 3;
+  std::string mode = "a";
+  template <class V>
+  void visit(V& v) {
+    v("steps", steps, "number of steps", Rule().ge(1));
+    v("mode", mode, "mode", Rule().one_of({"a", "b"}));
+  }
+};
+
+JobRegistry toy_registry(int* ran) {
+  JobRegistry r;
+  r.add<ToyConfig>("toy.count", "counts", [ran](const ToyConfig& c, RunContext&) { *ran = c.steps; });
+  return r;
+}
+
+std::string field_of(const JobRegistry& r, const char* spec) {
+  try {
+    r.validate(json::parse(spec));
+  } catch (const ConfigError& e) {
+    return e.field();
+  }
+  return "<no error>";
+}
+
+TEST(Registry, ValidateFillsDefaults) {
+  int ran = 0;
+  const JobRegistry r = toy_registry(&ran);
+  const JobSpec s = r.validate(json::parse(R"({"kind":"toy.count","config":{"steps":5}})"));
+  EXPECT_EQ(s.kind, "toy.count");
+  EXPECT_EQ(s.config["steps"], 5);
+  EXPECT_EQ(s.config["mode"], "a");
+  const JobSpec t = r.validate(json::parse(R"({"kind":"toy.count"})"));
+  EXPECT_EQ(t.config["steps"], 3);
+}
+
+TEST(Registry, InvalidSpecsNameTheField) {
+  int ran = 0;
+  const JobRegistry r = toy_registry(&ran);
+  EXPECT_EQ(field_of(r, R"({"config":{}})"), "kind");
+  EXPECT_EQ(field_of(r, R"({"kind":"nope"})"), "kind");
+  EXPECT_EQ(field_of(r, R"({"kind":7})"), "kind");
+  EXPECT_EQ(field_of(r, R"({"kind":"toy.count","extra":1})"), "extra");
+  EXPECT_EQ(field_of(r, R"({"kind":"toy.count","config":{"steps":0}})"), "config.steps");
+  EXPECT_EQ(field_of(r, R"({"kind":"toy.count","config":{"mode":"c"}})"), "config.mode");
+  EXPECT_EQ(field_of(r, R"({"kind":"toy.count","config":{"stepz":2}})"), "config.stepz");
+  EXPECT_EQ(field_of(r, R"({"kind":"toy.count","config":[]})"), "config");
+  EXPECT_EQ(field_of(r, R"({"kind":"toy.count","name":3})"), "name");
+  EXPECT_EQ(field_of(r, R"([])"), "");
+}
+
+TEST(Registry, DescribeListsSchemaAndDefaults) {
+  int ran = 0;
+  const JobRegistry r = toy_registry(&ran);
+  const json d = r.describe();
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0]["kind"], "toy.count");
+  EXPECT_EQ(d[0]["defaults"]["steps"], 3);
+  EXPECT_EQ(d[0]["schema"]["properties"]["steps"]["minimum"], 1.0);
+}
+
+TEST(Registry, DuplicateKindIsALogicError) {
+  int ran = 0;
+  JobRegistry r = toy_registry(&ran);
+  EXPECT_THROW(r.add<ToyConfig>("toy.count", "again", [](const ToyConfig&, RunContext&) {}),
+               std::logic_error);
+}
+
+TEST(Registry, BuiltinKindsValidateTheirOwnDefaults) {
+  const JobRegistry& r = builtin_registry();
+  ASSERT_FALSE(r.names().empty());
+  for (const auto& name : r.names()) {
+    json spec = {{"kind", name}, {"config", json::object()}};
+    EXPECT_NO_THROW(r.validate(spec)) << name;
+    const JobSpec s = r.validate(spec);
+    EXPECT_NO_THROW(r.validate(s.to_json())) << name << ": resolved spec must re-validate";
+  }
+}
+
+}  // namespace
+}  // namespace reorient
