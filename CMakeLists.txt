@@ -51,6 +51,7 @@ target_compile_definitions(reorient_server PUBLIC
 file(GLOB REORIENT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)
 add_library(reorient_bench STATIC ${REORIENT_BENCH_SOURCES})
 target_link_libraries(reorient_bench PUBLIC reorient_engine ${TORCH_LIBRARIES})
+target_compile_definitions(reorient_bench PRIVATE REORIENT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(reorient server/main.cpp)
 target_link_libraries(reorient PRIVATE reorient_server reorient_bench)

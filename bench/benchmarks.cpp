@@ -18,6 +18,14 @@ const std::vector<Benchmark>& all() {
        "  area-weighted coloured surface sampling: clouds/s and points/s for every procedural\n"
        "  object (this is what each training pair costs on the data side).",
        bench_sample},
+      {"encoder",
+       "reorient bench encoder [--presets small,paper] [--batches 1,2,4,...] [--seconds 1]\n"
+       "                      [--modes train,infer] [--no-baseline]\n"
+       "  PointNet++ encoder training and inference clouds/s per preset and batch size, the\n"
+       "  achieved GFLOP/s against the measured sgemm rate, and the pure-PyTorch baseline\n"
+       "  (bench/encoder_baseline.py) with stock and tuned malloc. REORIENT_STOCK_MALLOC=1 runs\n"
+       "  the C++ side with stock malloc too.",
+       bench_encoder},
   };
   return list;
 }

@@ -31,5 +31,6 @@ int main(int argc, char** argv);
 // Individual benchmarks (one file each).
 int bench_blas(const std::vector<std::string>& args);
 int bench_sample(const std::vector<std::string>& args);
+int bench_encoder(const std::vector<std::string>& args);
 
 }  // namespace reorient::bench

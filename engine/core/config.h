@@ -119,7 +119,16 @@ class Reader {
     (void)doc;
     used_.push_back(name);
     auto it = j_.find(name);
-    if (it == j_.end()) return;  // keep the default
+    if (it == j_.end()) {
+      // Keep the default, but a default that breaks its own rule marks a required field.
+      try {
+        T copy = value;
+        read_value(write_value(value), copy, path_ + "." + name, rule);
+      } catch (const ConfigError& e) {
+        throw ConfigError(e.field(), "required (" + e.reason() + ")");
+      }
+      return;
+    }
     read_value(*it, value, path_ + "." + name, rule);
   }
   /// Throws for keys the struct does not have, listing the valid ones.

@@ -1,5 +1,7 @@
 #include "engine/geometry/ply.h"
 
+#include "engine/core/fs.h"
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -291,32 +293,10 @@ std::uint8_t to_u8(float c) {
 }
 
 void write_atomic(const std::filesystem::path& path, const std::string& bytes) {
-  const std::string tmp = path.string() + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) fail(path, "cannot create '" + tmp + "': " + std::strerror(errno));
-  const char* p = bytes.data();
-  std::size_t left = bytes.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, p, left);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const std::string err = std::strerror(errno);
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      fail(path, "write to '" + tmp + "' failed: " + err);
-    }
-    p += n;
-    left -= static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const std::string err = std::strerror(errno);
-    ::unlink(tmp.c_str());
-    fail(path, "flushing '" + tmp + "' failed: " + err);
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string err = std::strerror(errno);
-    ::unlink(tmp.c_str());
-    fail(path, "renaming '" + tmp + "' failed: " + err);
+  try {
+    write_file_atomic(path, bytes);
+  } catch (const std::runtime_error& e) {
+    fail(path, e.what());
   }
 }
 

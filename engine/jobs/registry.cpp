@@ -74,7 +74,7 @@ json JobRegistry::describe() const {
     k["kind"] = name;
     k["description"] = kind.description;
     k["schema"] = kind.schema();
-    k["defaults"] = kind.resolve(json::object());
+    k["defaults"] = kind.defaults();
     out.push_back(k);
   }
   return out;

@@ -17,6 +17,8 @@ struct JobKind {
   std::string description;  ///< one line
   /// JSON schema of the config (with defaults).
   std::function<json()> schema;
+  /// The config's defaults (required fields at their empty value).
+  std::function<json()> defaults;
   /// Resolved config: defaults filled in. Throws ConfigError with a `config.`-prefixed path.
   std::function<json(const json& config)> resolve;
   /// Runs the job on a resolved config. Throws RunError (or anything) on failure.
@@ -42,6 +44,7 @@ class JobRegistry {
     k.name = name;
     k.description = std::move(description);
     k.schema = [] { return config::schema<C>(); };
+    k.defaults = [] { return config::to_json(C{}); };
     k.resolve = [](const json& j) { return config::to_json(config::parse<C>(j, "config")); };
     k.run = [run](const json& j, RunContext& ctx) { run(config::parse<C>(j, "config"), ctx); };
     add_kind(std::move(k));

@@ -1,4 +1,10 @@
 // End-to-end tests of the `reorient` binary: the commands a user types.
+// Engine headers (Eigen) before httplib.h: it pulls in <resolv.h>, whose `_res` macro breaks
+// Eigen's parameter names.
+#include "engine/core/config.h"
+#include "engine/core/fs.h"
+#include "engine/geometry/ply.h"
+
 #include <gtest/gtest.h>
 #include <httplib.h>
 #include <signal.h>
@@ -9,10 +15,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
-
-#include "engine/core/config.h"
-#include "engine/core/fs.h"
-#include "engine/geometry/ply.h"
 
 namespace reorient {
 namespace {

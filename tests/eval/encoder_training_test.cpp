@@ -1,3 +1,4 @@
+#include "engine/core/alloc.h"
 #include "engine/learn/encoder_trainer.h"
 
 #include <gtest/gtest.h>

@@ -249,7 +249,10 @@ TEST_F(PlyTest, BadHeadersThrowNamingTheProblem) {
 }
 
 TEST_F(PlyTest, WriteErrorsArePlyErrors) {
-  EXPECT_THROW(write_ply(path("no_such_dir") / "x.ply", random_cloud(2, 5)), PlyError);
+  // Missing parent directories are created; an unwritable location is a PlyError.
+  write_ply(path("new_dir") / "x.ply", random_cloud(2, 5));
+  EXPECT_EQ(read_ply(path("new_dir") / "x.ply").size(), 2u);
+  EXPECT_THROW(write_ply("/proc/reorient_no_such_dir/x.ply", random_cloud(2, 5)), PlyError);
 }
 
 TEST_F(PlyTest, MeshWithFaceColours) {

@@ -66,6 +66,27 @@ TEST(Registry, DescribeListsSchemaAndDefaults) {
   EXPECT_EQ(d[0]["schema"]["properties"]["steps"]["minimum"], 1.0);
 }
 
+struct NeedsPath {
+  std::string path;
+  template <class V>
+  void visit(V& v) {
+    v("path", path, "a required path", Rule().non_empty());
+  }
+};
+
+TEST(Registry, MissingRequiredFieldIsNamed) {
+  JobRegistry r;
+  r.add<NeedsPath>("toy.path", "needs a path", [](const NeedsPath&, RunContext&) {});
+  try {
+    r.validate(json::parse(R"({"kind":"toy.path"})"));
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()), "config.path: required (must not be empty)");
+  }
+  EXPECT_EQ(r.describe()[0]["defaults"]["path"], "");
+  EXPECT_EQ(r.validate(json::parse(R"({"kind":"toy.path","config":{"path":"x"}})")).config["path"], "x");
+}
+
 TEST(Registry, DuplicateKindIsALogicError) {
   int ran = 0;
   JobRegistry r = toy_registry(&ran);
@@ -78,8 +99,14 @@ TEST(Registry, BuiltinKindsValidateTheirOwnDefaults) {
   ASSERT_FALSE(r.names().empty());
   for (const auto& name : r.names()) {
     json spec = {{"kind", name}, {"config", json::object()}};
-    EXPECT_NO_THROW(r.validate(spec)) << name;
-    const JobSpec s = r.validate(spec);
+    JobSpec s;
+    try {
+      s = r.validate(spec);
+    } catch (const ConfigError& e) {
+      // Only a required field may stop an empty config.
+      EXPECT_NE(e.reason().find("required"), std::string::npos) << name << ": " << e.what();
+      continue;
+    }
     EXPECT_NO_THROW(r.validate(s.to_json())) << name << ": resolved spec must re-validate";
   }
 }

@@ -1,0 +1,160 @@
+// reorient bench encoder: training and inference clouds/s of the PointNet++ encoder, against a
+// pure-PyTorch model of the same architecture (bench/encoder_baseline.py, Debian's python3-torch)
+// measured in the same run, with stock glibc malloc and with the tuned allocator
+// (engine/core/alloc.h) on both sides.
+#include <torch/torch.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+#include "bench/benchmarks.h"
+#include "engine/core/fs.h"
+#include "engine/nn/encoder.h"
+#include "engine/nn/metric_loss.h"
+
+namespace reorient::bench {
+namespace {
+
+std::vector<int> parse_list(const std::string& s) {
+  std::vector<int> out;
+  std::stringstream ss(s);
+  std::string tok;
+  while (std::getline(ss, tok, ',')) out.push_back(std::stoi(tok));
+  return out;
+}
+
+std::vector<std::string> parse_words(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string tok;
+  while (std::getline(ss, tok, ',')) out.push_back(tok);
+  return out;
+}
+
+/// Seconds per training step on `batch` clouds (batch/2 pairs through the metric loss) or per
+/// inference call.
+double time_cpp(const nn::EncoderConfig& cfg, int batch, bool train, double seconds) {
+  torch::manual_seed(0);
+  nn::PointNet2Encoder model(cfg);
+  torch::optim::Adam opt(model->parameters(), 1e-3);
+  const auto x = torch::rand({batch, cfg.num_points, cfg.in_channels});
+  const int half = std::max(1, batch / 2);
+  const auto angle = torch::rand({half}) * M_PI;
+  return time_per_call(
+      [&] {
+        if (train) {
+          model->train();
+          const auto z = model->forward(x);
+          const auto loss = batch >= 2 ? nn::metric_loss(z.slice(0, 0, half), z.slice(0, half, 2 * half), angle)
+                                       : z.pow(2).mean();
+          opt.zero_grad();
+          loss.backward();
+          opt.step();
+        } else {
+          torch::NoGradGuard g;
+          model->eval();
+          model->forward(x);
+        }
+      },
+      seconds, 2);
+}
+
+/// Runs the PyTorch baseline in a child process; returns seconds per call or -1.
+double time_pytorch(const std::filesystem::path& arch, int batch, bool train, double seconds,
+                    bool tuned_malloc) {
+  std::string cmd;
+  if (tuned_malloc)
+    cmd += "GLIBC_TUNABLES=glibc.malloc.mmap_max=0:glibc.malloc.trim_threshold=1073741824:"
+           "glibc.malloc.top_pad=67108864 ";
+  cmd += "/usr/bin/python3 " + std::string(REORIENT_SOURCE_DIR) + "/bench/encoder_baseline.py bench --arch " +
+         arch.string() + " --mode " + (train ? "train" : "infer") + " --batch " + std::to_string(batch) +
+         " --seconds " + std::to_string(seconds) + " 2>/dev/null";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return -1;
+  std::string out;
+  char buf[512];
+  while (fgets(buf, sizeof buf, p)) out += buf;
+  if (pclose(p) != 0) return -1;
+  try {
+    return json::parse(out)["seconds_per_call"].get<double>();
+  } catch (...) {
+    return -1;
+  }
+}
+
+double sgemm_gflops() {
+  torch::NoGradGuard g;
+  const int n = 1024;
+  auto a = torch::randn({n, n}), b = torch::randn({n, n}), c = torch::empty({n, n});
+  const double s = time_per_call([&] { torch::mm_out(c, a, b); }, 0.5);
+  return 2.0 * n * n * n / s / 1e9;
+}
+
+}  // namespace
+
+int bench_encoder(const std::vector<std::string>& args) {
+  std::vector<std::string> presets = {"small", "paper"};
+  std::vector<int> batches_small = {1, 2, 4, 8, 16, 32, 64};
+  std::vector<int> batches_paper = {1, 4, 16};
+  double seconds = 1.0;
+  bool baseline = true;
+  std::vector<std::string> modes = {"train", "infer"};
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    auto next = [&]() -> std::string {
+      if (i + 1 >= args.size()) throw std::invalid_argument(args[i] + " needs a value");
+      return args[++i];
+    };
+    if (args[i] == "--presets") presets = parse_words(next());
+    else if (args[i] == "--batches") batches_small = batches_paper = parse_list(next());
+    else if (args[i] == "--seconds") seconds = std::stod(next());
+    else if (args[i] == "--modes") modes = parse_words(next());
+    else if (args[i] == "--no-baseline") baseline = false;
+    else {
+      std::fprintf(stderr, "bench encoder: unknown argument %s\n", args[i].c_str());
+      return 2;
+    }
+  }
+  const bool tuned = std::getenv("REORIENT_STOCK_MALLOC") == nullptr;
+  const double peak = sgemm_gflops();
+  emit("encoder", json{{"measure", "sgemm"}, {"n", 1024}, {"threads", at::get_num_threads()}, {"gflops", peak}});
+  const auto dir = std::filesystem::temp_directory_path() / ("reorient_bench_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  for (const auto& preset : presets) {
+    const nn::EncoderConfig cfg = nn::encoder_preset(preset, "--presets");
+    const auto arch = dir / (preset + ".json");
+    write_file_atomic(arch, config::to_json(cfg).dump());
+    const double flop_fwd = 2.0 * static_cast<double>(nn::encoder_macs(cfg));
+    for (const auto& mode : modes) {
+      const bool train = mode == "train";
+      for (int batch : preset == "paper" ? batches_paper : batches_small) {
+        if (train && batch < 2) continue;
+        const double s = time_cpp(cfg, batch, train, seconds);
+        // Training costs about 3x the forward FLOPs (forward + backward wrt inputs and weights).
+        const double gflops = (train ? 3.0 : 1.0) * flop_fwd * batch / s / 1e9;
+        json m = {{"preset", preset}, {"mode", mode}, {"batch", batch},
+                  {"allocator", tuned ? "tuned" : "stock"},
+                  {"cpp_clouds_per_s", batch / s}, {"cpp_gflops", gflops},
+                  {"fraction_of_sgemm", gflops / peak}};
+        if (baseline) {
+          for (bool py_tuned : {false, true}) {
+            const double ps = time_pytorch(arch, batch, train, seconds, py_tuned);
+            const std::string key = py_tuned ? "pytorch_tuned" : "pytorch_stock";
+            if (ps > 0) {
+              m[key + "_clouds_per_s"] = batch / ps;
+              m["speedup_vs_" + key] = ps / s;
+            } else {
+              m[key + "_clouds_per_s"] = nullptr;
+            }
+          }
+        }
+        emit("encoder", m);
+      }
+    }
+  }
+  std::filesystem::remove_all(dir);
+  return 0;
+}
+
+}  // namespace reorient::bench

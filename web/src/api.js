@@ -1,0 +1,171 @@
+// The HTTP client of the dashboard: JSON requests, problem+json errors, and Bearer tokens.
+// On a 401 the user is asked for a token once (one dialog however many requests failed); it
+// is kept in localStorage and sent as `Authorization: Bearer`. EventSource cannot send
+// headers, so stream URLs carry it as `?access_token=` (see withToken).
+
+import { askForToken } from './ui/token_dialog.js';
+
+const TOKEN_KEY = 'reorient.token';
+
+export class ApiError extends Error {
+  /**
+   * @param {number} status HTTP status (0: network failure)
+   * @param {{title?: string, detail?: string, field?: string}} problem
+   */
+  constructor(status, problem) {
+    const p = problem || {};
+    super(p.detail || p.title || `HTTP ${status}`);
+    this.status = status;
+    this.title = p.title || '';
+    this.detail = p.detail || '';
+    this.field = typeof p.field === 'string' ? p.field : '';
+  }
+}
+
+export function getToken() {
+  try {
+    return localStorage.getItem(TOKEN_KEY) || '';
+  } catch {
+    return '';
+  }
+}
+
+export function setToken(token) {
+  try {
+    if (token) localStorage.setItem(TOKEN_KEY, token);
+    else localStorage.removeItem(TOKEN_KEY);
+  } catch {
+    // storage disabled: the token lives for this page only
+  }
+  memoryToken = token || '';
+}
+
+let memoryToken = '';
+let pendingPrompt = null;
+let declined = false;
+
+const currentToken = () => getToken() || memoryToken;
+
+/** Ask for a token after a 401 answered a request made with `rejected`. True: retry. */
+async function obtainToken(rejected) {
+  if (currentToken() && currentToken() !== rejected) return true; // another prompt answered
+  if (declined) return false;
+  if (!pendingPrompt) {
+    pendingPrompt = askForToken(rejected ? 'The server rejected the stored token.' : 'This server requires an API token.')
+      .then((t) => {
+        if (t) setToken(t);
+        else declined = true;
+        return Boolean(t);
+      })
+      .finally(() => {
+        pendingPrompt = null;
+      });
+  }
+  return pendingPrompt;
+}
+
+/** Let the user set or clear the token by hand (the header's "Token" button). */
+export async function changeToken() {
+  const t = await askForToken('Set the API token for this server (empty to clear).', true);
+  if (t !== null) {
+    setToken(t);
+    declined = false;
+  }
+  return t;
+}
+
+async function problemFrom(res) {
+  let problem = { title: res.statusText };
+  const type = res.headers.get('Content-Type') || '';
+  try {
+    if (type.includes('json')) problem = await res.json();
+    else {
+      const text = await res.text();
+      if (text) problem = { title: res.statusText, detail: text.slice(0, 500) };
+    }
+  } catch {
+    // keep the status text
+  }
+  return new ApiError(res.status, problem);
+}
+
+/**
+ * @param {string} path e.g. "/api/jobs"
+ * @param {{method?: string, body?: any, headers?: Record<string,string>,
+ *          as?: 'json'|'text'|'blob'|'arrayBuffer'|'response', signal?: AbortSignal}} [opts]
+ */
+export async function request(path, opts = {}) {
+  const { method = 'GET', body, headers = {}, as = 'json', signal } = opts;
+  let payload = body;
+  const h = new Headers(headers);
+  if (body !== undefined && typeof body !== 'string' && !(body instanceof Blob)) {
+    payload = JSON.stringify(body);
+    h.set('Content-Type', 'application/json');
+  }
+  for (let attempt = 0; ; attempt++) {
+    const token = currentToken();
+    if (token) h.set('Authorization', `Bearer ${token}`);
+    else h.delete('Authorization');
+    let res;
+    try {
+      res = await fetch(path, { method, headers: h, body: payload, signal, cache: 'no-store' });
+    } catch (e) {
+      if (e?.name === 'AbortError') throw e;
+      throw new ApiError(0, { title: 'Network error', detail: `cannot reach the server (${e?.message || e})` });
+    }
+    if (res.status === 401 && attempt === 0 && (await obtainToken(token))) continue;
+    if (!res.ok) throw await problemFrom(res);
+    if (as === 'response') return res;
+    if (as === 'text') return res.text();
+    if (as === 'blob') return res.blob();
+    if (as === 'arrayBuffer') return res.arrayBuffer();
+    if (res.status === 204) return null;
+    const text = await res.text();
+    return text ? JSON.parse(text) : null;
+  }
+}
+
+export const get = (path, opts) => request(path, opts);
+export const post = (path, body, opts = {}) => request(path, { ...opts, method: 'POST', body });
+export const del = (path, opts = {}) => request(path, { ...opts, method: 'DELETE' });
+
+/** `/api/jobs/{id}` + suffix, with the id escaped. */
+export const jobPath = (id, suffix = '') => `/api/jobs/${encodeURIComponent(id)}${suffix}`;
+
+/** The URL with the stored token as the `access_token` query parameter (for EventSource). */
+export function withToken(url, extra = {}) {
+  const u = new URL(url, location.href);
+  const token = currentToken();
+  if (token) u.searchParams.set('access_token', token);
+  for (const [k, v] of Object.entries(extra)) if (v !== undefined && v !== null && v !== '') u.searchParams.set(k, String(v));
+  return u.pathname + u.search;
+}
+
+/** A random Idempotency-Key (crypto.randomUUID needs a secure context; fall back otherwise). */
+export function idempotencyKey() {
+  if (globalThis.crypto?.randomUUID) {
+    try {
+      return crypto.randomUUID();
+    } catch {
+      // insecure context
+    }
+  }
+  const b = new Uint8Array(16);
+  crypto.getRandomValues(b);
+  return [...b].map((x) => x.toString(16).padStart(2, '0')).join('');
+}
+
+/** Save a file fetched with the token header (plain links cannot send it). */
+export async function downloadWithToken(path, filename) {
+  const blob = await request(path, { as: 'blob' });
+  const url = URL.createObjectURL(blob);
+  const a = document.createElement('a');
+  a.href = url;
+  a.download = filename;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 10_000);
+}
+
+export const hasToken = () => Boolean(currentToken());

@@ -1,0 +1,50 @@
+// Entry point: hash routes #/ (jobs), #/submit, #/jobs/{id}. Each page's mount function returns
+// its cleanup (streams, timers, WebGL), called when the route changes.
+
+import './style.css';
+import { changeToken, get } from './api.js';
+import { mountJobs } from './pages/jobs.js';
+import { mountSubmit } from './pages/submit.js';
+import { mountJob } from './pages/job.js';
+
+const app = document.getElementById('app');
+let cleanup = null;
+
+function parseRoute() {
+  const raw = location.hash.replace(/^#/, '') || '/';
+  const [path, query = ''] = raw.split('?');
+  const params = new URLSearchParams(query);
+  const m = path.match(/^\/jobs\/([^/]+)$/);
+  if (m) return { page: 'job', id: decodeURIComponent(m[1]), params };
+  if (path === '/submit') return { page: 'submit', params };
+  return { page: 'jobs', params };
+}
+
+function route() {
+  if (cleanup) cleanup();
+  cleanup = null;
+  app.replaceChildren();
+  const r = parseRoute();
+  for (const a of document.querySelectorAll('[data-nav]')) {
+    if (a.dataset.nav === r.page) a.setAttribute('aria-current', 'page');
+    else a.removeAttribute('aria-current');
+  }
+  document.title = r.page === 'submit' ? 'New job · reorient' : 'reorient';
+  if (r.page === 'job') cleanup = mountJob(app, r.id);
+  else if (r.page === 'submit') cleanup = mountSubmit(app, r.params);
+  else cleanup = mountJobs(app, r.params);
+}
+
+window.addEventListener('hashchange', route);
+document.getElementById('token-button').addEventListener('click', async () => {
+  const t = await changeToken();
+  if (t !== null) route();
+});
+
+get('/api/version')
+  .then((v) => {
+    if (v && typeof v === 'object' && v.version) document.getElementById('server-info').textContent = `server ${v.version}`;
+  })
+  .catch(() => {});
+
+route();
