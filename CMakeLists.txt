@@ -24,9 +24,15 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_library(REORIENT_EGL_LIB EGL REQUIRED)
+find_library(REORIENT_GLES_LIB GLESv2 REQUIRED)
+# Bullet (Debian libbullet-dev: single-precision libraries; the -float64 ones exist too).
+find_package(Bullet REQUIRED)
+set(REORIENT_BULLET_INCLUDE /usr/include/bullet)
+set(REORIENT_BULLET_LIBS BulletDynamics BulletCollision LinearMath)
 
 # --- the engine: one static library per module, dependencies pointing one way ---------------
-# core <- geometry <- assets, plot, nn <- learn <- eval <- jobs.  No HTTP, no SQL in engine/.
+# core <- geometry <- assets, plot, nn <- render, sim, learn <- eval <- diagnostics <- jobs.  No HTTP, no SQL in engine/.
 include(cmake/ReorientModule.cmake)
 reorient_module(core DEPS Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(reorient_core PUBLIC REORIENT_VERSION="${PROJECT_VERSION}")
@@ -34,9 +40,18 @@ reorient_module(geometry DEPS reorient_core)
 reorient_module(assets DEPS reorient_geometry ${OpenCV_LIBS})
 reorient_module(plot DEPS reorient_core ${OpenCV_LIBS})
 reorient_module(nn DEPS reorient_geometry ${TORCH_LIBRARIES})
+reorient_module(render DEPS reorient_assets reorient_plot ${REORIENT_EGL_LIB} ${REORIENT_GLES_LIB})
+reorient_module(sim DEPS reorient_assets ${REORIENT_BULLET_LIBS} ${TORCH_LIBRARIES})
+get_target_property(_sim_type reorient_sim TYPE)
+if(_sim_type STREQUAL "INTERFACE_LIBRARY")
+  target_include_directories(reorient_sim INTERFACE ${REORIENT_BULLET_INCLUDE})
+else()
+  target_include_directories(reorient_sim PUBLIC ${REORIENT_BULLET_INCLUDE})
+endif()
 reorient_module(learn DEPS reorient_nn reorient_assets reorient_plot)
 reorient_module(eval DEPS reorient_learn)
-reorient_module(jobs DEPS reorient_eval)
+reorient_module(diagnostics DEPS reorient_eval)
+reorient_module(jobs DEPS reorient_eval reorient_diagnostics reorient_render reorient_sim)
 add_library(reorient_engine INTERFACE)
 target_link_libraries(reorient_engine INTERFACE reorient_jobs)
 
@@ -65,4 +80,11 @@ if(REORIENT_BUILD_TESTS)
   foreach(src ${REORIENT_TEST_SOURCES})
     reorient_add_test(${src})
   endforeach()
+  # The dashboard: unit tests of its modules and browser tests (Debian's Chromium driven by
+  # playwright-core) against a real `reorient serve`.
+  find_program(REORIENT_NPM npm REQUIRED)
+  add_test(NAME browser.dashboard
+           COMMAND ${REORIENT_NPM} --prefix ${CMAKE_SOURCE_DIR}/web test)
+  set_tests_properties(browser.dashboard PROPERTIES TIMEOUT 600
+    ENVIRONMENT "REORIENT_BINARY=$<TARGET_FILE:reorient>")
 endif()

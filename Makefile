@@ -19,6 +19,7 @@ configure: setup $(BUILD)/CMakeCache.txt
 
 build: configure
 	cmake --build $(BUILD) -j $(JOBS)
+	npm --prefix web run build --silent
 
 run: build
 	$(BUILD)/reorient serve --host $(HOST) --port $(PORT) --data $(DATA)

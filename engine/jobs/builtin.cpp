@@ -1,6 +1,7 @@
 #include "engine/jobs/builtin.h"
 
 #include "engine/assets/sample_job.h"
+#include "engine/jobs/diagnostics_jobs.h"
 #include "engine/jobs/encoder_jobs.h"
 #include "engine/jobs/registry.h"
 
@@ -12,6 +13,7 @@ void register_builtin_kinds(JobRegistry* r) {
       "Sample an object's coloured surface cloud at an orientation; write PLY + PNG preview",
       run_assets_sample);
   register_encoder_kinds(r);
+  register_diagnostics_kinds(r);
 }
 
 }  // namespace reorient

@@ -14,7 +14,8 @@ const std::vector<std::string> kBenchmarkObjects = {"peach", "pear", "rubiks_cub
 
 json headline(const eval::EvalReport& r) {
   json h = json::object();
-  for (const auto& cell : r.to_json()["pooled"]) {
+  const json all = r.to_json();
+  for (const auto& cell : all["pooled"]) {
     char key[64];
     std::snprintf(key, sizeof key, "occ%.1f", cell["occlusion"].get<double>());
     h[key] = {{"pearson", cell["pearson"]}, {"spearman", cell["spearman"]}, {"mae_rad", cell["mae_rad"]}};
@@ -23,7 +24,8 @@ json headline(const eval::EvalReport& r) {
 }
 
 void metrics_of(RunContext& ctx, std::int64_t step, const eval::EvalReport& r, const std::string& prefix) {
-  for (const auto& cell : r.to_json()["pooled"]) {
+  const json all = r.to_json();
+  for (const auto& cell : all["pooled"]) {
     char name[96];
     std::snprintf(name, sizeof name, "%spearson_occ%.1f", prefix.c_str(), cell["occlusion"].get<double>());
     if (cell["pearson"].is_number()) ctx.metric(step, name, cell["pearson"].get<double>());

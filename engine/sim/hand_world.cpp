@@ -1,0 +1,448 @@
+#include "engine/sim/hand_world.h"
+
+#include <btBulletDynamicsCommon.h>
+#include <BulletCollision/CollisionShapes/btShapeHull.h>
+#include <BulletDynamics/Featherstone/btMultiBody.h>
+#include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
+#include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
+#include <BulletDynamics/Featherstone/btMultiBodyJointMotor.h>
+#include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
+
+#include <algorithm>
+#include <chrono>
+#include <stdexcept>
+
+#include "engine/core/error.h"
+
+namespace reorient {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+btVector3 bt(const Eigen::Vector3d& v) { return btVector3(btScalar(v.x()), btScalar(v.y()), btScalar(v.z())); }
+btQuaternion bt(const Eigen::Quaterniond& q) {
+  return btQuaternion(btScalar(q.x()), btScalar(q.y()), btScalar(q.z()), btScalar(q.w()));
+}
+Eigen::Vector3d eig(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
+Eigen::Quaterniond eig(const btQuaternion& q) { return Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()); }
+
+// Collision groups: one bit per hand chain, one for the object.
+constexpr int kObjectGroup = 1 << 6;
+constexpr int kAllGroups = (1 << 7) - 1;
+int chain_bit(HandChain c) { return 1 << static_cast<int>(c); }
+// The four fingers do not collide with each other (the issue's "fingers vs palm, thumb vs
+// fingers"); each collides with the palm, the thumb and the object.
+constexpr int kFingerBits = (1 << 1) | (1 << 2) | (1 << 3) | (1 << 4);
+int collision_mask(const HandLink& l) {
+  int mask = kAllGroups & ~chain_bit(l.chain);
+  if (l.chain != HandChain::kPalm && l.chain != HandChain::kThumb) mask &= ~kFingerBits;
+  if (!l.collides_with_palm) mask &= ~chain_bit(HandChain::kPalm);
+  return mask;
+}
+
+// Tendon coupling J1 -> J2 (IsaacLab fixed tendon: limit stiffness 30, damping 0.1).
+constexpr double kTendonStiffness = 30.0;
+constexpr double kTendonDamping = 0.1;
+
+// A dynamics world that times collision detection.
+class TimedWorld : public btMultiBodyDynamicsWorld {
+ public:
+  TimedWorld(btDispatcher* d, btBroadphaseInterface* b, btMultiBodyConstraintSolver* s,
+             btCollisionConfiguration* c, PhysicsTimers* timers)
+      : btMultiBodyDynamicsWorld(d, b, s, c), timers_(timers) {}
+  void performDiscreteCollisionDetection() override {
+    const auto t0 = Clock::now();
+    btMultiBodyDynamicsWorld::performDiscreteCollisionDetection();
+    timers_->collision += seconds_since(t0);
+  }
+
+ private:
+  PhysicsTimers* timers_;
+};
+
+std::unique_ptr<btCollisionShape> make_primitive(const HandShape& s, double margin) {
+  std::unique_ptr<btCollisionShape> out;
+  switch (s.type) {
+    case HandShape::Type::kBox: out = std::make_unique<btBoxShape>(bt(s.size)); break;
+    case HandShape::Type::kCapsule:
+      out = std::make_unique<btCapsuleShapeZ>(btScalar(s.size[0]), btScalar(2 * s.size[1]));
+      return out;  // a capsule's margin is its radius
+    case HandShape::Type::kSphere: return std::make_unique<btSphereShape>(btScalar(s.size[0]));
+    case HandShape::Type::kCylinder:
+      out = std::make_unique<btCylinderShapeZ>(btVector3(btScalar(s.size[0]), btScalar(s.size[0]),
+                                                         btScalar(s.size[1])));
+      break;
+  }
+  out->setMargin(btScalar(margin));
+  return out;
+}
+
+}  // namespace
+
+ObjectShape object_shape_for(const ObjectModel& object) {
+  ObjectShape s;
+  s.mass = object.mass_kg;
+  const Eigen::Vector3d e = object.extents.cast<double>();
+  if (object.name == "rubiks_cube") {
+    s.type = ObjectShape::Type::kBox;
+    s.half_extents = e / 2;
+  } else if (object.name == "tuna_can") {
+    s.type = ObjectShape::Type::kCylinder;
+    s.cylinder_axis = 2;
+    const double r = (e.x() + e.y()) / 4;
+    s.half_extents = {r, r, e.z() / 2};
+  } else if (object.name == "large_marker") {
+    s.type = ObjectShape::Type::kCylinder;
+    s.cylinder_axis = 1;
+    const double r = (e.x() + e.z()) / 4;
+    s.half_extents = {r, e.y() / 2, r};
+  } else {
+    if (object.mesh.vertices.size() < 4)
+      throw std::invalid_argument("object \"" + object.name + "\" has fewer than 4 vertices");
+    btConvexHullShape all;
+    for (const auto& v : object.mesh.vertices) all.addPoint(btVector3(v.x(), v.y(), v.z()), false);
+    all.recalcLocalAabb();
+    all.setMargin(0);
+    btShapeHull hull(&all);
+    hull.buildHull(0);
+    s.type = ObjectShape::Type::kHull;
+    for (int i = 0; i < hull.numVertices(); ++i) s.hull.push_back(eig(hull.getVertexPointer()[i]));
+  }
+  return s;
+}
+
+struct HandWorld::Bullet {
+  btDefaultCollisionConfiguration config;
+  btCollisionDispatcher dispatcher{&config};
+  btDbvtBroadphase broadphase;
+  btMultiBodyConstraintSolver solver;
+  std::unique_ptr<TimedWorld> world;
+  std::unique_ptr<btMultiBody> body;
+  std::vector<std::unique_ptr<btCollisionShape>> shapes;
+  std::vector<std::unique_ptr<btMultiBodyLinkCollider>> colliders;
+  std::vector<std::unique_ptr<btMultiBodyJointMotor>> motors;
+  std::unique_ptr<btCollisionShape> object_shape;
+  std::unique_ptr<btRigidBody> object;
+  btAlignedObjectArray<btQuaternion> scratch_q;
+  btAlignedObjectArray<btVector3> scratch_v;
+
+  ~Bullet() {
+    if (!world) return;
+    for (auto& m : motors) world->removeMultiBodyConstraint(m.get());
+    for (auto& c : colliders) world->removeCollisionObject(c.get());
+    if (object && object->getBroadphaseHandle()) world->removeRigidBody(object.get());
+    world->removeMultiBody(body.get());
+    world.reset();
+  }
+  void refresh_kinematics() {
+    body->forwardKinematics(scratch_q, scratch_v);
+    body->updateCollisionObjectWorldTransforms(scratch_q, scratch_v);
+  }
+};
+
+HandWorld::HandWorld(const HandModel& model, const Eigen::Isometry3d& base,
+                     const ObjectShape& object, const PhysicsParams& params)
+    : model_(model), base_(base), params_(params), bt_(std::make_unique<Bullet>()) {
+  const int n = model.num_joints();
+  targets_ = Eigen::VectorXd::Zero(n);
+  stiffness_.resize(n);
+  damping_.resize(n);
+  for (int j = 0; j < n; ++j) {
+    stiffness_[j] = model.links[j].stiffness;
+    damping_[j] = model.links[j].damping;
+  }
+  Bullet& b = *bt_;
+  b.world = std::make_unique<TimedWorld>(&b.dispatcher, &b.broadphase, &b.solver, &b.config,
+                                         &timers_);
+  b.world->setGravity(btVector3(0, 0, 0));  // the hand floats; the object gets its own gravity
+  b.world->getSolverInfo().m_numIterations = params.solver_iterations;
+
+  // The multibody: base = forearm frame (fixed), each link frame at its centre of mass.
+  b.body = std::make_unique<btMultiBody>(n, btScalar(3.0), btVector3(0.0138f, 0.0138f, 0.00744f),
+                                         /*fixedBase=*/true, /*canSleep=*/false);
+  b.body->setBaseWorldTransform(btTransform(bt(Eigen::Quaterniond(base.rotation())),
+                                            bt(Eigen::Vector3d(base.translation()))));
+  for (int i = 0; i < n; ++i) {
+    const HandLink& l = model.links[i];
+    const Eigen::Vector3d parent_com =
+        l.parent < 0 ? Eigen::Vector3d::Zero() : model.links[l.parent].com;
+    b.body->setupRevolute(i, btScalar(l.mass), bt(l.inertia), l.parent, bt(l.rot.inverse()),
+                          bt(l.axis), bt(l.pos - parent_com), bt(l.com),
+                          /*disableParentCollision=*/true);
+  }
+  b.body->finalizeMultiDof();
+  b.body->setLinearDamping(0);
+  b.body->setAngularDamping(0);
+  b.body->setHasSelfCollision(true);
+  b.body->setUseGyroTerm(true);
+  b.world->addMultiBody(b.body.get());
+
+  for (int i = 0; i < n; ++i) {
+    const HandLink& l = model.links[i];
+    auto compound = std::make_unique<btCompoundShape>();
+    for (const HandShape& s : l.shapes) {
+      b.shapes.push_back(make_primitive(s, params.collision_margin));
+      compound->addChildShape(btTransform(bt(s.rot), bt(s.pos - l.com)), b.shapes.back().get());
+    }
+    auto col = std::make_unique<btMultiBodyLinkCollider>(b.body.get(), i);
+    col->setCollisionShape(compound.get());
+    col->setFriction(btScalar(params.friction));
+    col->setRestitution(0);
+    b.shapes.push_back(std::move(compound));
+    b.world->addCollisionObject(col.get(), chain_bit(l.chain), collision_mask(l));
+    b.body->getLink(i).m_collider = col.get();
+    b.colliders.push_back(std::move(col));
+
+    auto motor = std::make_unique<btMultiBodyJointMotor>(b.body.get(), i, btScalar(0),
+                                                         btScalar(l.effort * params.dt));
+    b.world->addMultiBodyConstraint(motor.get());
+    b.motors.push_back(std::move(motor));
+  }
+  b.refresh_kinematics();
+
+  // The object.
+  const double sc = params.object_scale;
+  switch (object.type) {
+    case ObjectShape::Type::kBox:
+      b.object_shape = std::make_unique<btBoxShape>(bt(object.half_extents * sc));
+      break;
+    case ObjectShape::Type::kCylinder: {
+      const btVector3 h = bt(object.half_extents * sc);
+      if (object.cylinder_axis == 0) b.object_shape = std::make_unique<btCylinderShapeX>(h);
+      else if (object.cylinder_axis == 1) b.object_shape = std::make_unique<btCylinderShape>(h);
+      else b.object_shape = std::make_unique<btCylinderShapeZ>(h);
+      break;
+    }
+    case ObjectShape::Type::kSphere:
+      b.object_shape = std::make_unique<btSphereShape>(btScalar(object.half_extents.x() * sc));
+      break;
+    case ObjectShape::Type::kHull: {
+      auto hull = std::make_unique<btConvexHullShape>();
+      for (const auto& v : object.hull) hull->addPoint(bt(v * sc), false);
+      hull->recalcLocalAabb();
+      b.object_shape = std::move(hull);
+      break;
+    }
+  }
+  b.object_shape->setMargin(btScalar(params.collision_margin));
+  const double mass = object.mass * params.object_mass_scale;
+  if (!(mass > 0)) throw std::invalid_argument("object mass must be > 0");
+  btVector3 inertia;
+  b.object_shape->calculateLocalInertia(btScalar(mass), inertia);
+  btRigidBody::btRigidBodyConstructionInfo info(btScalar(mass), nullptr, b.object_shape.get(),
+                                                inertia);
+  info.m_friction = btScalar(params.friction);
+  info.m_restitution = 0;
+  b.object = std::make_unique<btRigidBody>(info);
+  b.object->setActivationState(DISABLE_DEACTIVATION);
+  b.world->addRigidBody(b.object.get(), kObjectGroup, kAllGroups);
+  b.object->setGravity(btVector3(0, 0, btScalar(-params.gravity)));
+}
+
+HandWorld::~HandWorld() = default;
+
+void HandWorld::set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                          const Eigen::Vector3d& p, const Eigen::Quaterniond& rot,
+                          const Eigen::Vector3d& v, const Eigen::Vector3d& w) {
+  const int n = model_.num_joints();
+  REORIENT_CHECK(q.size() == n && qd.size() == n, "set_state: q and qd need 24 entries");
+  Bullet& b = *bt_;
+  for (int i = 0; i < n; ++i) {
+    b.body->setJointPos(i, btScalar(q[i]));
+    b.body->setJointVel(i, btScalar(qd[i]));
+  }
+  b.body->clearForcesAndTorques();
+  b.body->clearConstraintForces();
+  b.refresh_kinematics();
+  btTransform tr(bt(rot.normalized()), bt(p));
+  b.object->setWorldTransform(tr);
+  b.object->setInterpolationWorldTransform(tr);
+  b.object->setLinearVelocity(bt(v));
+  b.object->setAngularVelocity(bt(w));
+  b.object->setInterpolationLinearVelocity(bt(v));
+  b.object->setInterpolationAngularVelocity(bt(w));
+  b.object->clearForces();
+  // Forget contact caches so a reset state evolves the same whatever came before.
+  auto* cache = b.world->getBroadphase()->getOverlappingPairCache();
+  if (b.object->getBroadphaseHandle())
+    cache->cleanProxyFromPairs(b.object->getBroadphaseHandle(), &b.dispatcher);
+  for (auto& c : b.colliders) cache->cleanProxyFromPairs(c->getBroadphaseHandle(), &b.dispatcher);
+  b.world->updateAabbs();
+}
+
+void HandWorld::set_targets(const Eigen::VectorXd& targets) {
+  REORIENT_CHECK(targets.size() == model_.num_joints(), "set_targets: need 24 entries");
+  targets_ = targets;
+}
+
+void HandWorld::set_gain_scale(int joint, double stiffness_scale, double damping_scale) {
+  stiffness_[joint] = model_.links[joint].stiffness * stiffness_scale;
+  damping_[joint] = model_.links[joint].damping * damping_scale;
+}
+
+void HandWorld::set_friction(double friction) {
+  for (auto& c : bt_->colliders) c->setFriction(btScalar(friction));
+  bt_->object->setFriction(btScalar(friction));
+}
+
+void HandWorld::set_object_enabled(bool enabled) {
+  if (enabled == object_enabled_) return;
+  if (enabled) {
+    bt_->world->addRigidBody(bt_->object.get(), kObjectGroup, kAllGroups);
+    bt_->object->setGravity(btVector3(0, 0, btScalar(-params_.gravity)));
+  } else {
+    bt_->world->removeRigidBody(bt_->object.get());
+  }
+  object_enabled_ = enabled;
+}
+
+void HandWorld::step() {
+  const auto t0 = Clock::now();
+  const double collision0 = timers_.collision;
+  Bullet& b = *bt_;
+  const double dt = params_.dt;
+  const int n = model_.num_joints();
+  std::vector<bool> coupled(n, false);
+  for (const auto& c : model_.coupled) coupled[c.first] = true;
+  // Joint limits: a joint past a limit is driven back (half the violation per step).
+  auto limited = [&](int j, double v) {
+    const double q = b.body->getJointPos(j);
+    const HandLink& l = model_.links[j];
+    if (q < l.lower) v = std::max(v, 0.5 * (l.lower - q) / dt);
+    if (q > l.upper) v = std::min(v, 0.5 * (l.upper - q) / dt);
+    return v;
+  };
+  for (int j = 0; j < n; ++j) {
+    if (coupled[j]) continue;
+    const double e = targets_[j] - b.body->getJointPos(j);
+    const double v = stiffness_[j] * e / (stiffness_[j] * dt + damping_[j]);
+    b.motors[j]->setVelocityTarget(btScalar(limited(j, v)), 1);
+  }
+  for (const auto& [d, m] : model_.coupled) {
+    const double qd = b.body->getJointPos(d), qm = b.body->getJointPos(m);
+    const double v = stiffness_[m] * (targets_[m] - qd) / (stiffness_[m] * dt + damping_[m]) +
+                     kTendonStiffness * (qm - qd) / (kTendonStiffness * dt + kTendonDamping);
+    b.motors[d]->setVelocityTarget(btScalar(limited(d, v)), 1);
+  }
+  b.world->stepSimulation(btScalar(dt), 0, btScalar(dt));
+  timers_.solver += seconds_since(t0) - (timers_.collision - collision0);
+  ++timers_.steps;
+}
+
+Eigen::VectorXd HandWorld::joint_positions() const {
+  Eigen::VectorXd q(model_.num_joints());
+  for (int i = 0; i < q.size(); ++i) q[i] = bt_->body->getJointPos(i);
+  return q;
+}
+
+Eigen::VectorXd HandWorld::joint_velocities() const {
+  Eigen::VectorXd qd(model_.num_joints());
+  for (int i = 0; i < qd.size(); ++i) qd[i] = bt_->body->getJointVel(i);
+  return qd;
+}
+
+Eigen::Vector3d HandWorld::object_position() const {
+  return eig(bt_->object->getWorldTransform().getOrigin());
+}
+Eigen::Quaterniond HandWorld::object_rotation() const {
+  return eig(bt_->object->getWorldTransform().getRotation()).normalized();
+}
+Eigen::Vector3d HandWorld::object_linear_velocity() const {
+  return eig(bt_->object->getLinearVelocity());
+}
+Eigen::Vector3d HandWorld::object_angular_velocity() const {
+  return eig(bt_->object->getAngularVelocity());
+}
+
+void HandWorld::link_poses(std::vector<Eigen::Isometry3d>* out) const {
+  const int n = model_.num_joints();
+  out->resize(n);
+  for (int i = 0; i < n; ++i) {
+    const btTransform& t = bt_->colliders[i]->getWorldTransform();
+    Eigen::Isometry3d com = Eigen::Isometry3d::Identity();
+    com.translate(eig(t.getOrigin()));
+    com.rotate(eig(t.getRotation()).normalized());
+    (*out)[i] = com * Eigen::Translation3d(-model_.links[i].com);
+  }
+}
+
+void HandWorld::link_velocities(std::vector<Eigen::Vector3d>* lin,
+                                std::vector<Eigen::Vector3d>* ang) const {
+  const int n = model_.num_joints();
+  std::vector<btVector3> omega(n + 1), vel(n + 1);
+  bt_->body->compTreeLinkVelocities(omega.data(), vel.data());
+  lin->resize(n);
+  ang->resize(n);
+  for (int i = 0; i < n; ++i) {
+    const btTransform& t = bt_->colliders[i]->getWorldTransform();
+    const Eigen::Quaterniond r = eig(t.getRotation()).normalized();
+    const Eigen::Vector3d w = r * eig(omega[i + 1]);
+    const Eigen::Vector3d v_com = r * eig(vel[i + 1]);
+    (*ang)[i] = w;
+    (*lin)[i] = v_com + w.cross(-(r * model_.links[i].com));
+  }
+}
+
+void HandWorld::fingertip_wrenches(std::vector<Eigen::Matrix<double, 6, 1>>* out) const {
+  const auto& tips = model_.fingertips;
+  out->assign(tips.size(), Eigen::Matrix<double, 6, 1>::Zero());
+  std::vector<Eigen::Isometry3d> poses;
+  link_poses(&poses);
+  const double inv_dt = 1.0 / params_.dt;
+  auto tip_slot = [&](const btCollisionObject* o) -> int {
+    const auto* c = btMultiBodyLinkCollider::upcast(o);
+    if (!c || c->m_multiBody != bt_->body.get()) return -1;
+    for (std::size_t k = 0; k < tips.size(); ++k)
+      if (tips[k] == c->m_link) return static_cast<int>(k);
+    return -1;
+  };
+  btDispatcher* d = bt_->world->getDispatcher();
+  for (int m = 0; m < d->getNumManifolds(); ++m) {
+    const btPersistentManifold* man = d->getManifoldByIndexInternal(m);
+    const int a = tip_slot(man->getBody0()), bslot = tip_slot(man->getBody1());
+    if (a < 0 && bslot < 0) continue;
+    for (int p = 0; p < man->getNumContacts(); ++p) {
+      const btManifoldPoint& pt = man->getContactPoint(p);
+      const Eigen::Vector3d imp = eig(pt.m_normalWorldOnB * pt.m_appliedImpulse +
+                                      pt.m_lateralFrictionDir1 * pt.m_appliedImpulseLateral1 +
+                                      pt.m_lateralFrictionDir2 * pt.m_appliedImpulseLateral2);
+      const Eigen::Vector3d f = imp * inv_dt;  // on body 0
+      if (a >= 0) {
+        const Eigen::Vector3d r = eig(pt.getPositionWorldOnA()) - poses[tips[a]].translation();
+        (*out)[a].head<3>() += f;
+        (*out)[a].tail<3>() += r.cross(f);
+      }
+      if (bslot >= 0) {
+        const Eigen::Vector3d r = eig(pt.getPositionWorldOnB()) - poses[tips[bslot]].translation();
+        (*out)[bslot].head<3>() -= f;
+        (*out)[bslot].tail<3>() -= r.cross(f);
+      }
+    }
+  }
+}
+
+int HandWorld::object_contacts() const {
+  int count = 0;
+  btDispatcher* d = bt_->world->getDispatcher();
+  for (int m = 0; m < d->getNumManifolds(); ++m) {
+    const btPersistentManifold* man = d->getManifoldByIndexInternal(m);
+    if (man->getBody0() == bt_->object.get() || man->getBody1() == bt_->object.get())
+      count += man->getNumContacts();
+  }
+  return count;
+}
+
+
+
+int HandWorld::total_contacts() const {
+  int count = 0;
+  btDispatcher* d = bt_->world->getDispatcher();
+  for (int m = 0; m < d->getNumManifolds(); ++m)
+    count += d->getManifoldByIndexInternal(m)->getNumContacts();
+  return count;
+}
+
+}  // namespace reorient

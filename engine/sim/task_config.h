@@ -1,0 +1,116 @@
+// Configuration of the in-hand reorientation task (IsaacLab Isaac-Repose-Cube-Shadow-Direct-v0
+// numbers as defaults, ../shared/research/isaaclab_rslrl.md section 1) and of its domain
+// randomisation. Plain structs with one `visit` (engine/core/config.h).
+#pragma once
+
+#include <array>
+#include <string>
+
+#include "engine/core/config.h"
+
+namespace reorient {
+
+/// Domain randomisation. Ranges are [lo, hi]; {1, 1} (or 0 noise) disables a term.
+/// Object scale and mass are drawn once per environment (they change the collision shape);
+/// friction, gains and the noise biases are drawn at every reset.
+struct RandomizationConfig {
+  std::array<double, 2> object_scale{1.0, 1.0};       ///< uniform factor
+  std::array<double, 2> object_mass_scale{1.0, 1.0};  ///< uniform factor
+  std::array<double, 2> friction{1.0, 1.0};           ///< uniform, absolute
+  std::array<double, 2> stiffness_scale{1.0, 1.0};    ///< log-uniform factor per joint
+  std::array<double, 2> damping_scale{1.0, 1.0};      ///< log-uniform factor per joint
+  double action_noise_std = 0.0;  ///< Gaussian per step, added to the [-1, 1] action
+  double action_bias_std = 0.0;   ///< Gaussian per episode
+  double obs_noise_std = 0.0;     ///< Gaussian per step on the actor observations
+  double obs_bias_std = 0.0;      ///< Gaussian per episode
+
+  template <class V>
+  void visit(V& v) {
+    v("object_scale", object_scale, "object scale factor range", Rule().gt(0));
+    v("object_mass_scale", object_mass_scale, "object mass factor range", Rule().gt(0));
+    v("friction", friction, "friction coefficient range (hand and object)", Rule().ge(0));
+    v("stiffness_scale", stiffness_scale, "joint stiffness factor range (log-uniform)",
+      Rule().gt(0));
+    v("damping_scale", damping_scale, "joint damping factor range (log-uniform)", Rule().gt(0));
+    v("action_noise_std", action_noise_std, "per-step action noise std", Rule().ge(0));
+    v("action_bias_std", action_bias_std, "per-episode action bias std", Rule().ge(0));
+    v("obs_noise_std", obs_noise_std, "per-step observation noise std", Rule().ge(0));
+    v("obs_bias_std", obs_bias_std, "per-episode observation bias std", Rule().ge(0));
+  }
+  void validate(const std::string& path) const;
+};
+
+/// The paper's randomisation preset (IsaacLab OpenAI cfg ranges: friction U(0.7, 1.3),
+/// stiffness x logU(0.75, 1.5), damping x logU(0.3, 3), mass x U(0.5, 1.5), scale x U(0.95, 1.05),
+/// action noise 0.05 + bias 0.015, observation noise 0.002 + bias 0.0001).
+RandomizationConfig paper_randomization();
+
+struct TaskConfig {
+  std::string object = "rubiks_cube";  ///< library object (engine/assets/objects.h)
+  double dt = 1.0 / 120.0;             ///< physics step (s)
+  int decimation = 2;                  ///< physics steps per policy step
+  int episode_length = 600;            ///< policy steps before time-out
+  double act_moving_average = 1.0;     ///< alpha of the target moving average
+  double reset_position_noise = 0.01;  ///< m
+  double reset_dof_pos_noise = 0.2;
+  double reset_dof_vel_noise = 0.0;
+  double dist_reward_scale = -10.0;
+  double rot_reward_scale = 1.0;
+  double rot_eps = 0.1;
+  double action_penalty_scale = -0.0002;
+  double reach_goal_bonus = 250.0;
+  double fall_penalty = 0.0;
+  double fall_dist = 0.24;          ///< m from p_ref
+  double success_tolerance = 0.1;   ///< rad (beta)
+  int max_consecutive_success = 5;  ///< done at this many successes (0 = never)
+  double av_factor = 0.1;           ///< running average of the consecutive-successes metric
+  double vel_obs_scale = 0.2;
+  double force_torque_obs_scale = 10.0;
+  std::string goal_sampling = "isaaclab";      ///< "isaaclab" (Rx(pi u) Ry(pi u)) | "uniform"
+  std::string object_reset_rotation = "isaaclab";  ///< "isaaclab" | "uniform" | "identity"
+  std::array<double, 3> object_default_pos{0.0, -0.39, 0.6};  ///< m, env frame
+  double palm_roll = 0.0;       ///< rad about the hand's long axis (0: palm up)
+  int solver_iterations = 20;   ///< Bullet solver iterations (the multibody chain needs ~20)
+  double friction = 1.0;
+  RandomizationConfig randomization;
+
+  template <class V>
+  void visit(V& v) {
+    v("object", object, "library object name", Rule().non_empty());
+    v("dt", dt, "physics time step (s)", Rule().gt(0).le(0.05));
+    v("decimation", decimation, "physics steps per policy step", Rule().ge(1));
+    v("episode_length", episode_length, "policy steps per episode", Rule().ge(1));
+    v("act_moving_average", act_moving_average, "target moving-average alpha",
+      Rule().gt(0).le(1));
+    v("reset_position_noise", reset_position_noise, "object position noise (m)", Rule().ge(0));
+    v("reset_dof_pos_noise", reset_dof_pos_noise, "joint position noise", Rule().ge(0));
+    v("reset_dof_vel_noise", reset_dof_vel_noise, "joint velocity noise", Rule().ge(0));
+    v("dist_reward_scale", dist_reward_scale, "weight of ||p - p_ref||");
+    v("rot_reward_scale", rot_reward_scale, "weight of 1/(d_R + eps)");
+    v("rot_eps", rot_eps, "eps of the rotation reward", Rule().gt(0));
+    v("action_penalty_scale", action_penalty_scale, "weight of ||a||^2");
+    v("reach_goal_bonus", reach_goal_bonus, "bonus on success");
+    v("fall_penalty", fall_penalty, "reward added on a fall");
+    v("fall_dist", fall_dist, "termination distance from p_ref (m)", Rule().gt(0));
+    v("success_tolerance", success_tolerance, "success angle (rad)", Rule().gt(0));
+    v("max_consecutive_success", max_consecutive_success, "successes ending an episode (0: off)",
+      Rule().ge(0));
+    v("av_factor", av_factor, "running-average factor of consecutive_successes",
+      Rule().gt(0).le(1));
+    v("vel_obs_scale", vel_obs_scale, "scale of velocities in observations", Rule().gt(0));
+    v("force_torque_obs_scale", force_torque_obs_scale, "scale of fingertip wrenches",
+      Rule().gt(0));
+    v("goal_sampling", goal_sampling, "goal orientation distribution",
+      Rule().one_of({"isaaclab", "uniform"}));
+    v("object_reset_rotation", object_reset_rotation, "object orientation at reset",
+      Rule().one_of({"isaaclab", "uniform", "identity"}));
+    v("object_default_pos", object_default_pos, "object spawn position (m)");
+    v("palm_roll", palm_roll, "hand roll about its long axis (rad)");
+    v("solver_iterations", solver_iterations, "Bullet solver iterations", Rule().ge(1).le(200));
+    v("friction", friction, "friction coefficient", Rule().ge(0));
+    v("randomization", randomization, "domain randomisation");
+  }
+  void validate(const std::string& path) const;
+};
+
+}  // namespace reorient

@@ -1,0 +1,186 @@
+#include "engine/sim/reorient_env.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+
+#include "engine/geometry/so3.h"
+
+namespace reorient {
+namespace {
+
+// Actions that hold the joints at 0 (the neutral, open hand).
+std::vector<float> hold_zero(const ReorientTask& task) {
+  std::vector<float> a(task.num_actions());
+  for (int i = 0; i < task.num_actions(); ++i) {
+    const double lo = task.action_lower()[i], hi = task.action_upper()[i];
+    a[i] = float(2 * (0 - lo) / (hi - lo) - 1);
+  }
+  return a;
+}
+
+TaskConfig resting_config() {
+  TaskConfig c;
+  c.reset_dof_pos_noise = 0;
+  c.reset_position_noise = 0;
+  c.object_reset_rotation = "identity";
+  c.max_consecutive_success = 0;
+  c.success_tolerance = 1e-6;  // no goal resets during the test
+  return c;
+}
+
+TEST(ReorientEnv, ObjectRestingOnThePalmStaysWithin5mmFor2s) {
+  ReorientTask task(resting_config());
+  EnvData env(task, 1);
+  const auto a = hold_zero(task);
+  for (int s = 0; s < 60; ++s) ASSERT_FALSE(env.step(task, a.data()).terminated);  // settle 1 s
+  const Eigen::Vector3d settled = env.world().object_position();
+  EXPECT_LT((settled - task.p_ref()).norm(), 0.03) << settled.transpose();
+  EXPECT_GT(env.world().object_contacts(), 0);
+  double drift = 0;
+  for (int s = 0; s < 120; ++s) {
+    env.step(task, a.data());
+    drift = std::max(drift, (env.world().object_position() - settled).norm());
+  }
+  EXPECT_LT(drift, 0.005);
+}
+
+TEST(ReorientEnv, SidewaysHandDropsTheObjectAndTheEpisodeTerminates) {
+  TaskConfig c = resting_config();
+  c.palm_roll = 1.5707963;
+  ReorientTask task(c);
+  EnvData env(task, 2);
+  const auto a = hold_zero(task);
+  bool terminated = false;
+  for (int s = 0; s < 120 && !terminated; ++s) terminated = env.step(task, a.data()).terminated;
+  EXPECT_TRUE(terminated);
+  EXPECT_GE((env.world().object_position() - task.p_ref()).norm(), c.fall_dist);
+}
+
+TEST(ReorientEnv, RandomActionsKeepLimitsFiniteAndBounded) {
+  TaskConfig c;
+  ReorientTask task(c);
+  EnvData env(task, 3);
+  Rng rng(5);
+  std::vector<float> a(task.num_actions());
+  const HandModel& hand = task.hand();
+  double max_qd = 0, max_violation = 0;
+  for (int s = 0; s < 10000; ++s) {
+    for (auto& x : a) x = float(rng.uniform(-1, 1));
+    env.step_auto(task, a.data());
+    const Eigen::VectorXd q = env.world().joint_positions(), qd = env.world().joint_velocities();
+    ASSERT_TRUE(q.allFinite() && qd.allFinite()) << "step " << s;
+    ASSERT_TRUE(env.world().object_position().allFinite()) << "step " << s;
+    for (int j = 0; j < 24; ++j)
+      max_violation = std::max({max_violation, hand.links[j].lower - q[j], q[j] - hand.links[j].upper});
+    max_qd = std::max(max_qd, qd.cwiseAbs().maxCoeff());
+    ASSERT_LT(env.world().object_linear_velocity().norm(), 20.0) << "step " << s;
+  }
+  EXPECT_LT(max_violation, 0.1);
+  EXPECT_LT(max_qd, 100.0);
+}
+
+TEST(ReorientEnv, RewardSuccessGoalResamplingTimeoutAndTermination) {
+  TaskConfig c = resting_config();
+  c.success_tolerance = 0.1;
+  c.max_consecutive_success = 5;
+  c.episode_length = 7;
+  ReorientTask task(c);
+  Eigen::VectorXf act = Eigen::VectorXf::Constant(20, 0.5f);
+  const Eigen::Quaterniond id = Eigen::Quaterniond::Identity();
+  const Eigen::Quaterniond off(Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitZ()));
+  auto t = task.reward(task.p_ref() + Eigen::Vector3d(0.01, 0, 0), off, id, act);
+  EXPECT_NEAR(t.rot_dist, 1.0, 1e-9);
+  EXPECT_NEAR(t.reward, -10 * 0.01 + 1 / 1.1 - 0.0002 * 20 * 0.25, 1e-6);
+  EXPECT_FALSE(t.success);
+  t = task.reward(task.p_ref(), id, off * Eigen::Quaterniond(Eigen::AngleAxisd(-0.95, Eigen::Vector3d::UnitZ())), act);
+  EXPECT_TRUE(t.success);
+  EXPECT_NEAR(t.reward, 1 / (0.05 + 0.1) + 250 - 0.0002 * 20 * 0.25, 1e-6);
+  t = task.reward(task.p_ref() + Eigen::Vector3d(0, 0, -0.25), off, id, act);
+  EXPECT_TRUE(t.fell);
+
+  EnvData env(task, 4);
+  const auto a = hold_zero(task);
+  // Success: goal set to the object's orientation -> bonus, new goal, counter restarts.
+  env.step(task, a.data());
+  env.set_goal(env.world().object_rotation());
+  const StepInfo s1 = env.step(task, a.data());
+  EXPECT_TRUE(s1.success);
+  EXPECT_EQ(s1.successes, 1);
+  EXPECT_EQ(s1.episode_steps, 0);
+  EXPECT_GT(s1.reward, 200);
+  EXPECT_GT(so3::geodesic(env.goal(), env.world().object_rotation()), 1e-3);
+  // Time-out after episode_length steps without success.
+  env.set_goal(env.world().object_rotation() * off);
+  StepInfo s;
+  for (int i = 0; i < c.episode_length; ++i) s = env.step(task, a.data());
+  EXPECT_TRUE(s.truncated);
+  EXPECT_FALSE(s.terminated);
+  // The success cap ends the episode.
+  env.reset(task);
+  for (int i = 0; i < 5; ++i) {
+    env.set_goal(env.world().object_rotation());
+    s = env.step(task, a.data());
+  }
+  EXPECT_EQ(s.successes, 5);
+  EXPECT_TRUE(s.truncated);
+  // Termination when the object is teleported 0.3 m away.
+  env.reset(task);
+  env.world().set_state(env.world().joint_positions(), Eigen::VectorXd::Zero(24),
+                        task.p_ref() + Eigen::Vector3d(0.3, 0, 0), id, Eigen::Vector3d::Zero(),
+                        Eigen::Vector3d::Zero());
+  s = env.step_auto(task, a.data());
+  EXPECT_TRUE(s.terminated);
+  EXPECT_EQ(env.episode_steps(), 0);  // auto-reset
+  EXPECT_LT((env.world().object_position() - task.default_object_pos()).norm(), 0.05);
+}
+
+TEST(ReorientEnv, ObservationSizesAndRanges) {
+  EXPECT_EQ(proprio_layout().size(), 133);
+  EXPECT_EQ(teacher_layout().size(), 154);
+  EXPECT_EQ(critic_layout().size(), 190);
+  EXPECT_THROW(obs_layout("nope"), std::invalid_argument);
+  ReorientTask task{TaskConfig{}};
+  EnvData env(task, 6);
+  Rng rng(1);
+  std::vector<float> a(20), obs(190);
+  for (int s = 0; s < 200; ++s) {
+    for (auto& x : a) x = float(rng.uniform(-1, 1));
+    const StepInfo info = env.step_auto(task, a.data());
+    const bool was_reset = info.terminated || info.truncated;  // actions restart at 0
+    for (const ObsLayout* l : {&proprio_layout(), &teacher_layout(), &critic_layout()}) {
+      env.observe(task, *l, obs.data(), false);
+      for (int i = 0; i < l->size(); ++i) ASSERT_TRUE(std::isfinite(obs[i])) << l->name << i;
+      const int jp = l->offset(ObsPart::kJointPos);
+      for (int i = 0; i < 24; ++i) ASSERT_LE(std::abs(obs[jp + i]), 1.1f) << l->name;
+      const int act = l->offset(ObsPart::kActions);
+      for (int i = 0; i < 20; ++i) ASSERT_EQ(obs[act + i], was_reset ? 0.f : a[i]);
+    }
+    const int q = teacher_layout().offset(ObsPart::kObjectQuat);
+    env.observe(task, teacher_layout(), obs.data(), false);
+    EXPECT_GE(obs[q], 0.f);
+    EXPECT_NEAR(Eigen::Vector4f(obs[q], obs[q + 1], obs[q + 2], obs[q + 3]).norm(), 1.f, 1e-4);
+  }
+}
+
+TEST(ReorientEnv, IdenticalSeedsGiveIdenticalResults) {
+  ReorientTask task{TaskConfig{}};
+  auto run = [&](std::uint64_t seed) {
+    EnvData env(task, seed);
+    Rng rng(9);
+    std::vector<float> a(20), obs(190), all;
+    for (int s = 0; s < 300; ++s) {
+      for (auto& x : a) x = float(rng.uniform(-1, 1));
+      const StepInfo i = env.step_auto(task, a.data());
+      env.observe(task, critic_layout(), obs.data(), false);
+      all.insert(all.end(), obs.begin(), obs.end());
+      all.push_back(float(i.reward));
+    }
+    return all;
+  };
+  EXPECT_EQ(run(7), run(7));
+  EXPECT_NE(run(7), run(8));
+}
+
+}  // namespace
+}  // namespace reorient
