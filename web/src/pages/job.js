@@ -89,7 +89,7 @@ export function mountJob(root, jobId) {
   const overlaySel = h('select', { id: 'overlay-add' }, h('option', { value: '' }, 'Add a run…'));
   const overlayChips = h('ul', { className: 'chips', 'aria-label': 'overlaid runs' });
   const chartGrid = h('div', { className: 'chart-grid' });
-  const noMetrics = h('p', { className: 'placeholder' }, 'No metrics yet.');
+  const noMetrics = h('p', { className: 'empty' }, 'No metrics yet.');
   const metricsSection = h('section', { className: 'panel', 'aria-labelledby': 'metrics-h' },
     h('div', { className: 'section-head' }, h('h2', { id: 'metrics-h' }, 'Metrics'),
       h('div', { className: 'controls' },
@@ -152,7 +152,7 @@ export function mountJob(root, jobId) {
   const artifactBody = h('tbody');
   const artifactTable = h('table', { className: 'data artifacts', hidden: true },
     h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'path'), h('th', { scope: 'col', className: 'num' }, 'size'))), artifactBody);
-  const noArtifacts = h('p', { className: 'placeholder' }, 'No artifacts yet.');
+  const noArtifacts = h('p', { className: 'empty' }, 'No artifacts yet.');
   const artifactSection = h('section', { className: 'panel', 'aria-labelledby': 'art-h' },
     h('div', { className: 'section-head' }, h('h2', { id: 'art-h' }, 'Artifacts')), artifactTable, noArtifacts);
   const summaryBody = h('tbody');
