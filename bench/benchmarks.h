@@ -32,5 +32,8 @@ int main(int argc, char** argv);
 int bench_blas(const std::vector<std::string>& args);
 int bench_sample(const std::vector<std::string>& args);
 int bench_encoder(const std::vector<std::string>& args);
+int bench_render(const std::vector<std::string>& args);
+int bench_tsne(const std::vector<std::string>& args);
+int bench_sim(const std::vector<std::string>& args);
 
 }  // namespace reorient::bench

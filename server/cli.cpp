@@ -14,7 +14,9 @@
 #include "engine/jobs/registry.h"
 #include "engine/jobs/run_dir.h"
 #include "server/cli_args.h"
+#include "server/client_commands.h"
 #include "server/http_server.h"
+#include "server/job_runner.h"
 #include "server/version.h"
 
 namespace reorient::cli {
@@ -30,24 +32,37 @@ commands:
   kinds     print every job kind with its config schema and defaults (JSON)
   bench     run a benchmark (one JSON object per measurement)
   version   print the version (JSON)
+  submit    submit a job to a running server
+  status    list a server's jobs, or show one
+  watch     follow a job on a server until it ends
+  cancel    cancel a job on a server
 
 `reorient <command> --help` describes a command.
 )";
 
 const char* kServeHelp = R"(usage: reorient serve [--host 127.0.0.1] [--port 8080] [--data ./data]
-                     [--max-jobs N] [--token T] [--public-read] [--web DIR]
+                     [--max-jobs N] [--token T] [--public-read] [--web DIR] [--grace S]
+                     [--max-streams N] [--allow-host NAME]... [--heartbeat S]
 
-Serves the REST API under /api and the dashboard at /.
+Serves the REST API under /api and the dashboard at /. Each job runs as its own process
+(`reorient run --job ID`); jobs keep running when the server stops, and a restarted server
+re-attaches to them (or marks them interrupted, resumable with POST /api/jobs/ID/resume).
   --host         address to bind (default 127.0.0.1; a non-loopback address requires --token)
   --port         TCP port (default 8080; 0 picks a free one)
-  --data         data directory: job store and run directories (default ./data)
-  --max-jobs     jobs running at once (default: number of cores / 2, at least 1)
-  --token        Bearer token required for mutating requests
+  --data         data directory: job store (reorient.db) and runs/<id>/ (default ./data)
+  --max-jobs     jobs running at once, FIFO queue beyond (default: cores / 2, at least 1)
+  --token        Bearer token required for every request except /api/health and the page
   --public-read  with --token: allow read-only requests without the token
   --web          directory of the built dashboard (default: the source tree's web/dist)
+  --grace        seconds between SIGTERM and SIGKILL when a job is cancelled (default 10)
+  --max-streams  concurrent event streams (default 32; 503 beyond)
+  --allow-host   another name clients use for this server (Host / Origin check); repeatable
+  --heartbeat    seconds between keep-alive comments on idle event streams (default 15)
 )";
 
-const char* kRunHelp = R"(usage: reorient run SPEC.json [--set config.path=value]... [--out DIR] [--resume CKPT]
+const char* kRunHelp =
+    R"(usage: reorient run SPEC.json [--set config.path=value]... [--out DIR] [--resume CKPT]
+       reorient run --job ID --data DIR
 
 Validates the spec ({"kind": ..., "config": {...}}), applies the overrides, runs the job in the
 foreground and writes the run directory:
@@ -59,6 +74,8 @@ foreground and writes the run directory:
              else taken as a string); repeatable
   --out      run directory (default runs/<kind>-<YYYYmmdd-HHMMSS>)
   --resume   continue from a checkpoint written by an earlier run of the same job
+  --job, --data  run job ID of the server's store in DIR (what the server starts for each job;
+                 the run directory is DIR/runs/ID)
 exit status: 0 success, 2 invalid spec (the message names the field path), 1 failed run.
 )";
 
@@ -82,8 +99,17 @@ std::string default_out(const std::string& kind) {
 }
 
 int cmd_run(int argc, char** argv) {
-  Args args(argc, argv, 2, {"set", "out", "resume"}, {});
+  Args args(argc, argv, 2, {"set", "out", "resume", "job", "data"}, {});
   if (args.has("help")) return std::fputs(kRunHelp, stdout), 0;
+  if (args.has("job") || args.has("data")) {
+    if (!args.has("job") || !args.has("data") || !args.positionals().empty() || args.has("set") ||
+        args.has("out") || args.has("resume"))
+      throw UsageError("--job ID --data DIR go together and take no spec or other options");
+    const std::string id = args.get("job");
+    if (id.empty() || id.size() > 15 || id.find_first_not_of("0123456789") != std::string::npos)
+      throw UsageError("--job expects a job id, got \"" + id + "\"");
+    return run_job_process(std::stoll(id), args.get("data"));
+  }
   if (args.positionals().size() != 1) throw UsageError("run expects one SPEC.json file");
   const std::string spec_path = args.positionals()[0];
 
@@ -112,7 +138,8 @@ int cmd_run(int argc, char** argv) {
   if (args.has("resume")) {
     opts.resume_from = args.get("resume");
     if (!std::filesystem::exists(*opts.resume_from)) {
-      std::fprintf(stderr, "reorient: --resume: no such checkpoint %s\n", opts.resume_from->c_str());
+      std::fprintf(stderr, "reorient: --resume: no such checkpoint %s\n",
+                   opts.resume_from->c_str());
       return 2;
     }
   }
@@ -155,13 +182,31 @@ int cmd_version(int argc, char** argv) {
   return 0;
 }
 
+/// A number of seconds in [min, max] from --flag, or `fallback`.
+double seconds_flag(const Args& args, const char* flag, double fallback, double min, double max) {
+  if (!args.has(flag)) return fallback;
+  const std::string v = args.get(flag);
+  try {
+    std::size_t used = 0;
+    const double s = std::stod(v, &used);
+    if (used == v.size() && s >= min && s <= max) return s;
+  } catch (const std::exception&) {
+  }
+  throw UsageError("--" + std::string(flag) + " expects seconds in [" + std::to_string(min) +
+                   ", " + std::to_string(max) + "], got \"" + v + "\"");
+}
+
 HttpServer* g_server = nullptr;
 void on_serve_signal(int) {
   if (g_server) g_server->stop();
 }
 
 int cmd_serve(int argc, char** argv) {
-  Args args(argc, argv, 2, {"host", "port", "data", "max-jobs", "token", "web"}, {"public-read"});
+  Args args(
+      argc, argv, 2,
+      {"host", "port", "data", "max-jobs", "token", "web", "grace", "max-streams", "allow-host",
+       "heartbeat"},
+      {"public-read"});
   if (args.has("help")) return std::fputs(kServeHelp, stdout), 0;
   ServerOptions o;
   o.host = args.get("host", o.host);
@@ -172,6 +217,10 @@ int cmd_serve(int argc, char** argv) {
   o.token = args.get("token");
   o.public_read = args.has("public-read");
   o.web_dir = args.get("web", std::string(REORIENT_WEB_DIR) + "/dist");
+  o.max_streams = args.get_int("max-streams", o.max_streams, 1, 4096);
+  o.allow_hosts = args.all("allow-host");
+  o.grace_s = seconds_flag(args, "grace", o.grace_s, 0, 86400);
+  o.heartbeat_s = seconds_flag(args, "heartbeat", o.heartbeat_s, 0.05, 3600);
   try {
     check_server_options(o);
   } catch (const std::invalid_argument& e) {
@@ -183,8 +232,8 @@ int cmd_serve(int argc, char** argv) {
   g_server = &server;
   std::signal(SIGINT, on_serve_signal);
   std::signal(SIGTERM, on_serve_signal);
-  std::printf("reorient %s serving on http://%s:%d/  (dashboard: http://%s:%d/)\n", REORIENT_VERSION,
-              o.host.c_str(), port, o.host.c_str(), port);
+  std::printf("reorient %s serving on http://%s:%d/  (dashboard: http://%s:%d/)\n",
+              REORIENT_VERSION, o.host.c_str(), port, o.host.c_str(), port);
   std::fflush(stdout);
   server.serve();
   g_server = nullptr;
@@ -206,7 +255,12 @@ int main(int argc, char** argv) {
     if (cmd == "kinds") return cmd_kinds(argc, argv);
     if (cmd == "version" || cmd == "--version") return cmd_version(argc, argv);
     if (cmd == "bench") return bench::main(argc, argv);
-    throw UsageError("unknown command \"" + cmd + "\" (serve, run, kinds, bench, version)");
+    if (cmd == "submit") return cmd_submit(argc, argv);
+    if (cmd == "status") return cmd_status(argc, argv);
+    if (cmd == "watch") return cmd_watch(argc, argv);
+    if (cmd == "cancel") return cmd_cancel(argc, argv);
+    throw UsageError("unknown command \"" + cmd +
+                     "\" (serve, run, kinds, bench, version, submit, status, watch, cancel)");
   } catch (const UsageError& e) {
     std::fprintf(stderr, "reorient %s: %s\n(see reorient %s --help)\n", cmd.c_str(), e.what(),
                  cmd.c_str());

@@ -1,6 +1,7 @@
 #pragma once
 #include "engine/core/config.h"
 namespace reorient {
-/// {"name", "version", "torch", "build_type", ...}: what `reorient version` and GET /api/version say.
+/// {"name", "version", "torch", "build_type", ...}: what `reorient version` and GET /api/version
+/// say.
 json version_info();
 }  // namespace reorient

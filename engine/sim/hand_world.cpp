@@ -435,7 +435,28 @@ int HandWorld::object_contacts() const {
   return count;
 }
 
+Eigen::Vector3d HandWorld::object_contact_force() const {
+  Eigen::Vector3d f = Eigen::Vector3d::Zero();
+  const btCollisionObject* obj = bt_->object.get();
+  btDispatcher* d = bt_->world->getDispatcher();
+  for (int m = 0; m < d->getNumManifolds(); ++m) {
+    const btPersistentManifold* man = d->getManifoldByIndexInternal(m);
+    const double sign = man->getBody0() == obj ? 1.0 : man->getBody1() == obj ? -1.0 : 0.0;
+    if (sign == 0) continue;
+    for (int p = 0; p < man->getNumContacts(); ++p) {
+      const btManifoldPoint& pt = man->getContactPoint(p);
+      f += sign * eig(pt.m_normalWorldOnB * pt.m_appliedImpulse +
+                      pt.m_lateralFrictionDir1 * pt.m_appliedImpulseLateral1 +
+                      pt.m_lateralFrictionDir2 * pt.m_appliedImpulseLateral2);
+    }
+  }
+  return f / params_.dt;
+}
 
+double HandWorld::object_mass() const {
+  const btScalar inv = bt_->object->getInvMass();
+  return inv > 0 ? 1.0 / inv : 0.0;
+}
 
 int HandWorld::total_contacts() const {
   int count = 0;

@@ -100,6 +100,10 @@ class HandWorld {
   void fingertip_wrenches(std::vector<Eigen::Matrix<double, 6, 1>>* out) const;
   /// Number of contact points between the object and the hand in the last step.
   int object_contacts() const;
+  /// Total contact force (N, world) on the object from the last step's contact impulses.
+  Eigen::Vector3d object_contact_force() const;
+  /// The object's mass (kg) as simulated (after randomisation).
+  double object_mass() const;
   /// Number of contact points of the last step, self-contacts included.
   int total_contacts() const;
 

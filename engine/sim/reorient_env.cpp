@@ -290,9 +290,12 @@ void EnvData::observe(const ReorientTask& task, ObsParts* parts, bool noisy) con
   put(parts->part(ObsPart::kGoalQuat), q_goal);
   put(parts->part(ObsPart::kRelPos), q_goal.conjugate() * (p_obj - p_goal));
   put(parts->part(ObsPart::kRelQuat), q_obj * q_goal.conjugate());
-  if (!noisy) return;
+  if (noisy) add_actor_noise(task, parts);
+}
+
+void EnvData::add_actor_noise(const ReorientTask& task, ObsParts* parts) const {
   // Actor noise over the teacher layout (proprio is its prefix).
-  const double std = c.randomization.obs_noise_std;
+  const double std = task.config().randomization.obs_noise_std;
   const ObsLayout& t = teacher_layout();
   int off = 0;
   for (ObsPart p : t.parts) {

@@ -95,6 +95,9 @@ class EnvData {
 
   /// Observation parts for the current state (actor noise applied when `noisy`).
   void observe(const ReorientTask& task, ObsParts* parts, bool noisy) const;
+  /// The actor noise alone (per-episode bias + per-step Gaussian over the teacher parts), so a
+  /// caller can write the clean critic layout and the noisy actor layout from one observe.
+  void add_actor_noise(const ReorientTask& task, ObsParts* parts) const;
   /// Writes one layout (layout.size() floats).
   void observe(const ReorientTask& task, const ObsLayout& layout, float* out, bool noisy) const;
 

@@ -1,0 +1,198 @@
+#include "engine/jobs/policy_jobs.h"
+
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "engine/core/error.h"
+#include "engine/core/fs.h"
+#include "engine/jobs/registry.h"
+#include "engine/jobs/sim_vec_env.h"
+#include "engine/learn/ppo_runner.h"
+
+namespace reorient {
+namespace {
+
+/// The preset supplies `ppo`'s defaults; the user's keys are merged over them.
+template <class C>
+json resolve_with_preset(const json& user) {
+  C base{};
+  if (user.is_object() && user.contains("preset") && user["preset"].is_string()) {
+    const std::string name = user["preset"].get<std::string>();
+    try {
+      base.ppo = learn::ppo_preset(name);
+    } catch (const ConfigError& e) {
+      throw ConfigError("config.preset", e.reason());
+    }
+    base.preset = name;
+  }
+  json doc = config::to_json(base);
+  if (user.is_object()) doc.merge_patch(user);
+  return config::to_json(config::parse<C>(doc, "config"));
+}
+
+template <class C>
+void add_preset_kind(JobRegistry* r, const std::string& name, const std::string& description,
+                     void (*run)(const C&, RunContext&)) {
+  JobKind k;
+  k.name = name;
+  k.description = description;
+  k.schema = [] { return config::schema<C>(); };
+  k.defaults = [] { return config::to_json(C{}); };
+  k.resolve = [](const json& j) { return resolve_with_preset<C>(j); };
+  k.run = [run](const json& j, RunContext& ctx) {
+    run(config::parse<C>(resolve_with_preset<C>(j), "config"), ctx);
+  };
+  r->add_kind(std::move(k));
+}
+
+}  // namespace
+
+void PolicyTrainJobConfig::validate(const std::string& path) const {
+  if (method == "teacher" && env.actor_layout != "teacher")
+    throw ConfigError(path + ".env.actor_layout",
+                      "method 'teacher' reads the 'teacher' layout, got '" + env.actor_layout +
+                          "'");
+}
+
+void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
+  at::set_num_threads(cfg.torch_threads);
+  SimVecEnv env(cfg.env, "config.env");
+  learn::IdentityActorInput input(env.spec(), "teacher");
+  learn::PpoRunner runner(env, input, cfg.ppo, "config.ppo");
+  const auto spec = env.spec();
+  ctx.log("policy.train: method " + cfg.method + ", actor " + spec.actor_layout + " (" +
+          std::to_string(spec.actor_dim) + "), critic " + spec.critic_layout + " (" +
+          std::to_string(spec.critic_dim) + "), " + std::to_string(spec.num_envs) + " envs x " +
+          std::to_string(cfg.ppo.runner.num_steps_per_env) + " steps per iteration");
+  double steps_per_s = 0;
+  int n = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool done = runner.train(ctx, "policy.pt", [&](const learn::IterationStats& s) {
+    steps_per_s += s.env_steps_per_s;
+    ++n;
+    ctx.metric(s.iteration, "faults", static_cast<double>(env.pool().faults()));
+  });
+  json summary = {{"iterations", runner.iteration()},
+                  {"completed", done},
+                  {"train_seconds", std::chrono::duration<double>(
+                                        std::chrono::steady_clock::now() - t0).count()},
+                  {"mean_env_steps_per_s", n > 0 ? steps_per_s / n : 0.0},
+                  {"faults", env.pool().faults()},
+                  {"checkpoint", "policy.pt"}};
+  ctx.summary(summary);
+}
+
+void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
+  at::set_num_threads(cfg.torch_threads);
+  json meta;
+  learn::ActorCritic model = learn::load_policy(cfg.checkpoint, &meta);
+  json results = json::array();
+  std::ostringstream csv;
+  csv << "object,trials,successes,avg_steps_to_reorient,drops,timeouts,faults\n";
+  for (std::size_t oi = 0; oi < cfg.objects.size(); ++oi) {
+    const std::string& object = cfg.objects[oi];
+    ctx.progress(static_cast<double>(oi) / cfg.objects.size(), "evaluating " + object);
+    EnvPoolConfig env_cfg = cfg.env;
+    env_cfg.task.object = object;
+    env_cfg.task.max_consecutive_success = 1;  // a trial ends at its first reorientation
+    env_cfg.num_envs = cfg.trials;
+    SimVecEnv env(env_cfg, "config.env");
+    const auto spec = env.spec();
+    if (spec.actor_dim != meta.value("actor_dim", -1) ||
+        spec.critic_dim != meta.value("critic_dim", -1))
+      throw RunError("checkpoint " + cfg.checkpoint + " was trained on actor " +
+                     meta.value("actor_layout", std::string("?")) + " (" +
+                     std::to_string(meta.value("actor_dim", -1)) + "), this env gives " +
+                     spec.actor_layout + " (" + std::to_string(spec.actor_dim) + ")");
+    learn::IdentityActorInput input(spec);
+    const auto episodes =
+        learn::run_deterministic_episodes(model, input, env, env_cfg.task.episode_length + 1);
+    int successes = 0, drops = 0, timeouts = 0, faults = 0;
+    double steps = 0;
+    for (const auto& e : episodes) {
+      if (e.value("fault", false)) {
+        ++faults;
+      } else if (e.value("successes", 0) > 0) {
+        ++successes;
+        steps += e.value("length", 0);
+      } else if (e.value("dropped", false)) {
+        ++drops;
+      } else {
+        ++timeouts;
+      }
+    }
+    const double avg = successes > 0 ? steps / successes : std::nan("");
+    json r = {{"object", object},         {"trials", static_cast<int>(episodes.size())},
+              {"successes", successes},   {"avg_steps_to_reorient", successes ? json(avg) : json()},
+              {"drops", drops},           {"timeouts", timeouts},
+              {"faults", faults}};
+    results.push_back(r);
+    csv << object << ',' << episodes.size() << ',' << successes << ','
+        << (successes ? std::to_string(avg) : "") << ',' << drops << ',' << timeouts << ','
+        << faults << '\n';
+    ctx.metric(static_cast<std::int64_t>(oi), "successes_" + object, successes);
+    ctx.log(object + ": " + std::to_string(successes) + "/" + std::to_string(episodes.size()) +
+            " reoriented, " + std::to_string(drops) + " drops, " + std::to_string(timeouts) +
+            " time-outs");
+  }
+  const json report = {{"checkpoint", cfg.checkpoint},
+                       {"protocol", {{"trials_per_object", cfg.trials},
+                                     {"actions", "deterministic (policy mean)"},
+                                     {"episode_length", cfg.env.task.episode_length},
+                                     {"success_tolerance_rad", cfg.env.task.success_tolerance}}},
+                       {"objects", results}};
+  write_file_atomic(ctx.artifacts_dir() / "policy_eval.json", report.dump(2));
+  ctx.artifact("policy_eval.json");
+  write_file_atomic(ctx.artifacts_dir() / "policy_eval.csv", csv.str());
+  ctx.artifact("policy_eval.csv");
+  ctx.summary(report);
+  ctx.progress(1.0, "done");
+}
+
+void run_ppo_classic(const PpoClassicJobConfig& cfg, RunContext& ctx) {
+  learn::PointReachEnv env(cfg.env);
+  learn::IdentityActorInput input(env.spec());
+  learn::PpoRunner runner(env, input, cfg.ppo, "config.ppo");
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool done = runner.train(ctx, "policy.pt");
+  const double train_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  learn::PointReachConfig eval_cfg = cfg.env;
+  eval_cfg.num_envs = cfg.eval_envs;
+  eval_cfg.seed = cfg.env.seed + 1000003;  // episodes the policy did not train on
+  learn::PointReachEnv eval_env(eval_cfg);
+  learn::IdentityActorInput eval_input(eval_env.spec());
+  const auto episodes = learn::run_deterministic_episodes(runner.model(), eval_input, eval_env,
+                                                          cfg.env.episode_steps);
+  double ret = 0, success = 0;
+  for (const auto& e : episodes) {
+    ret += e["return"].get<double>();
+    success += e["success"].get<bool>();
+  }
+  const double n = std::max<std::size_t>(1, episodes.size());
+  ctx.summary({{"iterations", runner.iteration()},
+               {"completed", done},
+               {"train_seconds", train_s},
+               {"eval_episodes", episodes.size()},
+               {"eval_mean_return", ret / n},
+               {"eval_success_rate", success / n}});
+}
+
+void register_policy_kinds(JobRegistry* r) {
+  add_preset_kind<PolicyTrainJobConfig>(
+      r, "policy.train",
+      "Train a reorientation policy with PPO (asymmetric critic) on the simulator's env pool",
+      run_policy_train);
+  r->add<PolicyEvalJobConfig>(
+      "policy.eval",
+      "Evaluate a policy: trials per object, deterministic actions; successes, steps, drops",
+      run_policy_eval);
+  add_preset_kind<PpoClassicJobConfig>(
+      r, "ppo.classic", "Train PPO on the 2-D point-mass reach (end-to-end check of PPO)",
+      run_ppo_classic);
+}
+
+}  // namespace reorient

@@ -1,0 +1,85 @@
+// Job kinds of the policies:
+//   policy.train  PPO on the simulator's env pool (SimVecEnv); method "teacher": the actor reads
+//                 the 154-dim teacher layout, the critic the 190-dim privileged state.
+//   policy.eval   the paper's protocol (Table 2): `trials` independent trials per object, each one
+//                 episode from reset with one random goal, deterministic actions, ended at the
+//                 first success; successes, average steps to reorient, drops, time-outs.
+//   ppo.classic   PPO on the point-mass reach (engine/learn/classic_control.h): a minute-long
+//                 end-to-end check of PPO, the runner, metrics and checkpoints.
+// The `preset` field ("small" | "paper") supplies the defaults of `ppo`; keys given in `ppo`
+// override them (resolution: preset -> JSON merge of the user's config -> validation).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "engine/core/config.h"
+#include "engine/core/run_context.h"
+#include "engine/learn/classic_control.h"
+#include "engine/learn/ppo_config.h"
+#include "engine/sim/env_pool.h"
+
+namespace reorient {
+
+class JobRegistry;
+
+struct PolicyTrainJobConfig {
+  std::string method = "teacher";
+  std::string preset = "small";
+  EnvPoolConfig env;
+  learn::PpoConfig ppo = learn::ppo_preset("small");
+  int torch_threads = 1;  ///< libtorch intra-op threads for the networks (env threads: env.threads)
+
+  template <class V>
+  void visit(V& v) {
+    v("method", method, "what the actor reads", Rule().one_of({"teacher"}));
+    v("preset", preset, "PPO preset supplying the defaults of `ppo`",
+      Rule().one_of({"small", "paper"}));
+    v("env", env, "the vectorised reorientation environments");
+    v("ppo", ppo, "PPO (defaults from `preset`)");
+    v("torch_threads", torch_threads, "libtorch threads", Rule().ge(1).le(256));
+  }
+  void validate(const std::string& path) const;
+};
+
+struct PolicyEvalJobConfig {
+  std::string checkpoint;
+  std::vector<std::string> objects = {"rubiks_cube"};
+  int trials = 100;      ///< per object (one env per trial)
+  EnvPoolConfig env;     ///< task, layout, seed; env.object / num_envs are set per object
+  int torch_threads = 1;
+
+  template <class V>
+  void visit(V& v) {
+    v("checkpoint", checkpoint, "policy checkpoint (policy.pt of policy.train)",
+      Rule().non_empty());
+    v("objects", objects, "library objects to evaluate", Rule().non_empty());
+    v("trials", trials, "independent trials per object", Rule().ge(1).le(4096));
+    v("env", env, "environment settings (object and num_envs are set per object)");
+    v("torch_threads", torch_threads, "libtorch threads", Rule().ge(1).le(256));
+  }
+};
+
+struct PpoClassicJobConfig {
+  std::string preset = "small";
+  learn::PointReachConfig env;
+  learn::PpoConfig ppo = learn::ppo_preset("small");
+  int eval_envs = 128;  ///< deterministic evaluation episodes at the end
+
+  template <class V>
+  void visit(V& v) {
+    v("preset", preset, "PPO preset supplying the defaults of `ppo`",
+      Rule().one_of({"small", "paper"}));
+    v("env", env, "the point-mass reach task");
+    v("ppo", ppo, "PPO (defaults from `preset`)");
+    v("eval_envs", eval_envs, "evaluation episodes after training", Rule().ge(1));
+  }
+};
+
+void run_policy_train(const PolicyTrainJobConfig& config, RunContext& ctx);
+void run_policy_eval(const PolicyEvalJobConfig& config, RunContext& ctx);
+void run_ppo_classic(const PpoClassicJobConfig& config, RunContext& ctx);
+
+void register_policy_kinds(JobRegistry* registry);
+
+}  // namespace reorient

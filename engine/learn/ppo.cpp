@@ -1,0 +1,116 @@
+#include "engine/learn/ppo.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine/core/error.h"
+
+namespace reorient::learn {
+
+PpoConfig ppo_preset(const std::string& name) {
+  PpoConfig c;
+  if (name == "paper") return c;
+  if (name == "small") {
+    c.policy.actor_hidden = {128, 128};
+    c.policy.critic_hidden = {128, 128};
+    c.runner.num_steps_per_env = 32;
+    c.runner.iterations = 300;
+    c.runner.save_interval = 25;
+    return c;
+  }
+  throw ConfigError("preset", "unknown PPO preset '" + name + "' (valid: paper, small)");
+}
+
+torch::Tensor surrogate_loss(const torch::Tensor& log_prob, const torch::Tensor& old_log_prob,
+                             const torch::Tensor& advantages, double clip) {
+  const auto ratio = (log_prob - old_log_prob).exp();
+  const auto unclipped = -advantages * ratio;
+  const auto clipped = -advantages * ratio.clamp(1.0 - clip, 1.0 + clip);
+  return torch::max(unclipped, clipped).mean();
+}
+
+torch::Tensor value_loss(const torch::Tensor& values, const torch::Tensor& old_values,
+                         const torch::Tensor& returns, double clip, bool clipped) {
+  if (!clipped) return (returns - values).pow(2).mean();
+  const auto v_clipped = old_values + (values - old_values).clamp(-clip, clip);
+  return torch::max((values - returns).pow(2), (v_clipped - returns).pow(2)).mean();
+}
+
+double adapt_learning_rate(double lr, double kl, const PpoAlgoConfig& cfg) {
+  if (cfg.schedule != "adaptive") return lr;
+  if (kl > cfg.kl_high * cfg.desired_kl) return std::max(cfg.min_lr, lr / cfg.lr_factor);
+  if (kl > 0.0 && kl < cfg.kl_low * cfg.desired_kl) return std::min(cfg.max_lr, lr * cfg.lr_factor);
+  return lr;
+}
+
+Ppo::Ppo(ActorCritic model, const PpoAlgoConfig& cfg)
+    : model_(std::move(model)), cfg_(cfg), lr_(cfg.learning_rate) {
+  optimizer_ = std::make_unique<torch::optim::Adam>(model_->parameters(),
+                                                    torch::optim::AdamOptions(lr_));
+}
+
+void Ppo::set_learning_rate(double lr) {
+  lr_ = lr;
+  for (auto& group : optimizer_->param_groups())
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+}
+
+UpdateStats Ppo::update(const RolloutStorage& storage, torch::Generator gen) {
+  UpdateStats s;
+  const auto indices = storage.mini_batch_indices(cfg_.num_mini_batches, gen);
+  const auto actor_params = model_->actor_parameters();
+  const auto critic_params = model_->critic_parameters();
+  int n = 0;
+  for (int epoch = 0; epoch < cfg_.num_learning_epochs; ++epoch) {
+    for (const auto& idx : indices) {
+      const MiniBatch mb = storage.gather(idx);
+      auto [mean, std] = model_->distribution(mb.actor_obs);
+      const auto log_prob = ActorCriticImpl::log_prob(mean, std, mb.actions);
+      const auto values = model_->value(mb.critic_obs);
+      const auto entropy = ActorCriticImpl::entropy(std).mean();
+
+      double kl = 0.0;
+      {
+        torch::NoGradGuard no_grad;
+        kl = ActorCriticImpl::kl(mb.old_mean, mb.old_std, mean, std).mean().item<double>();
+      }
+      if (cfg_.schedule == "adaptive") set_learning_rate(adapt_learning_rate(lr_, kl, cfg_));
+
+      auto adv = mb.advantages;
+      if (cfg_.normalize_advantage_per_mini_batch)
+        adv = (adv - adv.mean()) / (adv.std() + 1e-8);
+      const auto surr = surrogate_loss(log_prob, mb.old_log_probs, adv, cfg_.clip_param);
+      const auto vloss = value_loss(values, mb.old_values, mb.returns, cfg_.clip_param,
+                                    cfg_.use_clipped_value_loss);
+      const auto loss = surr + cfg_.value_loss_coef * vloss - cfg_.entropy_coef * entropy;
+      const double loss_v = loss.item<double>();
+      if (!std::isfinite(loss_v) || !std::isfinite(kl)) {
+        s.finite = false;
+        break;
+      }
+      optimizer_->zero_grad();
+      loss.backward();
+      torch::nn::utils::clip_grad_norm_(actor_params, cfg_.max_grad_norm);
+      torch::nn::utils::clip_grad_norm_(critic_params, cfg_.max_grad_norm);
+      optimizer_->step();
+
+      s.surrogate_loss += surr.item<double>();
+      s.value_loss += vloss.item<double>();
+      s.entropy += entropy.item<double>();
+      s.kl += kl;
+      ++n;
+    }
+    if (!s.finite) break;
+  }
+  if (n > 0) {
+    s.surrogate_loss /= n;
+    s.value_loss /= n;
+    s.entropy /= n;
+    s.kl /= n;
+  }
+  s.learning_rate = lr_;
+  s.action_std = model_->action_std().mean().item<double>();
+  return s;
+}
+
+}  // namespace reorient::learn

@@ -1,0 +1,147 @@
+// PPO configuration (RSL-RL's PPO, ../shared/research/isaaclab_rslrl.md §2): every number of the
+// policy networks, the update and the runner. Presets: ppo_preset("paper") is the paper's
+// appendix ("Policy and Baseline Architecture Details"), ppo_preset("small") a 2-core variant.
+//
+// Example:
+//   learn::PpoConfig cfg = learn::ppo_preset("small");
+//   cfg.runner.iterations = 50;
+//   auto parsed = config::parse<learn::PpoConfig>(config::to_json(cfg), "config.ppo");
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "engine/core/config.h"
+
+namespace reorient::learn {
+
+/// Actor and critic MLPs and the Gaussian policy head.
+struct PolicyNetConfig {
+  std::vector<int> actor_hidden = {1024, 512, 256, 128};
+  std::vector<int> critic_hidden = {1024, 512, 256, 128};
+  std::string activation = "elu";
+  /// Initial action standard deviation (state-independent, one per action dimension).
+  double init_std = 1.0;
+  /// "scalar": the std itself is the learnable parameter (RSL-RL's default std_type);
+  /// "log": log-std is learned (std = exp(param)).
+  std::string std_type = "scalar";
+  /// Floor of the std in "scalar" mode (RSL-RL's std_range lower bound): keeps it positive.
+  double min_std = 1e-6;
+  /// Empirical observation normalisation of actor and critic inputs (RSL-RL
+  /// EmpiricalNormalization, statistics over the whole env batch).
+  bool obs_normalization = true;
+
+  template <class V>
+  void visit(V& v) {
+    v("actor_hidden", actor_hidden, "actor MLP hidden widths", Rule().non_empty().gt(0));
+    v("critic_hidden", critic_hidden, "critic MLP hidden widths", Rule().non_empty().gt(0));
+    v("activation", activation, "hidden activation", Rule().one_of({"elu", "relu", "tanh"}));
+    v("init_std", init_std, "initial action std", Rule().gt(0));
+    v("std_type", std_type, "learned std parameterisation", Rule().one_of({"scalar", "log"}));
+    v("min_std", min_std, "lower clamp of the action std", Rule().gt(0));
+    v("obs_normalization", obs_normalization, "running mean/var normalisation of observations");
+  }
+  void validate(const std::string& path) const {
+    if (min_std >= init_std)
+      throw ConfigError(path + ".min_std", "must be below init_std (" +
+                                               config::detail::format_number(init_std) + ")");
+  }
+};
+
+/// The PPO update.
+struct PpoAlgoConfig {
+  double gamma = 0.99;
+  double lam = 0.95;
+  double clip_param = 0.2;
+  bool use_clipped_value_loss = true;
+  double value_loss_coef = 1.0;
+  double entropy_coef = 0.005;
+  int num_learning_epochs = 5;
+  int num_mini_batches = 4;
+  double learning_rate = 5e-4;
+  std::string schedule = "adaptive";
+  double desired_kl = 0.016;
+  /// Adaptive rule: lr /= lr_factor when KL > kl_high * desired_kl, lr *= lr_factor when
+  /// 0 < KL < kl_low * desired_kl; lr stays in [min_lr, max_lr].
+  double kl_high = 2.0;
+  double kl_low = 0.5;
+  double lr_factor = 1.5;
+  double min_lr = 1e-5;
+  double max_lr = 1e-2;
+  double max_grad_norm = 1.0;
+  /// Advantages normalised over the whole rollout (RSL-RL default) or per mini-batch.
+  bool normalize_advantage_per_mini_batch = false;
+
+  template <class V>
+  void visit(V& v) {
+    v("gamma", gamma, "discount", Rule().gt(0).le(1));
+    v("lam", lam, "GAE lambda", Rule().ge(0).le(1));
+    v("clip_param", clip_param, "surrogate (and value) clip range", Rule().gt(0).lt(1));
+    v("use_clipped_value_loss", use_clipped_value_loss, "clip the value update like the policy");
+    v("value_loss_coef", value_loss_coef, "value loss weight", Rule().ge(0));
+    v("entropy_coef", entropy_coef, "entropy bonus weight", Rule().ge(0));
+    v("num_learning_epochs", num_learning_epochs, "passes over each rollout", Rule().ge(1));
+    v("num_mini_batches", num_mini_batches, "mini-batches per pass", Rule().ge(1));
+    v("learning_rate", learning_rate, "initial Adam learning rate", Rule().gt(0));
+    v("schedule", schedule, "learning-rate schedule", Rule().one_of({"adaptive", "fixed"}));
+    v("desired_kl", desired_kl, "target KL of the adaptive schedule", Rule().gt(0));
+    v("kl_high", kl_high, "decrease lr above kl_high * desired_kl", Rule().gt(1));
+    v("kl_low", kl_low, "increase lr below kl_low * desired_kl", Rule().gt(0).lt(1));
+    v("lr_factor", lr_factor, "multiplicative lr step of the adaptive rule", Rule().gt(1));
+    v("min_lr", min_lr, "lower bound of the adaptive lr", Rule().gt(0));
+    v("max_lr", max_lr, "upper bound of the adaptive lr", Rule().gt(0));
+    v("max_grad_norm", max_grad_norm, "gradient-norm clip (actor and critic separately)",
+      Rule().gt(0));
+    v("normalize_advantage_per_mini_batch", normalize_advantage_per_mini_batch,
+      "normalise advantages per mini-batch instead of per rollout");
+  }
+  void validate(const std::string& path) const {
+    if (min_lr > max_lr)
+      throw ConfigError(path + ".min_lr", "must not exceed max_lr (" +
+                                              config::detail::format_number(max_lr) + ")");
+    if (schedule == "adaptive" && (learning_rate < min_lr || learning_rate > max_lr))
+      throw ConfigError(path + ".learning_rate",
+                        "must lie in [min_lr, max_lr] = [" + config::detail::format_number(min_lr) +
+                            ", " + config::detail::format_number(max_lr) +
+                            "] with the adaptive schedule");
+  }
+};
+
+/// The collect -> update loop.
+struct PpoRunnerConfig {
+  int num_steps_per_env = 64;
+  int iterations = 3500;
+  int save_interval = 50;   ///< checkpoint every N iterations (and at the end / on stop)
+  int log_interval = 1;     ///< metrics every N iterations
+  std::uint64_t seed = 42;  ///< network init, action sampling and mini-batch permutations
+
+  template <class V>
+  void visit(V& v) {
+    v("num_steps_per_env", num_steps_per_env, "rollout length per env and iteration",
+      Rule().ge(1));
+    v("iterations", iterations, "PPO iterations (collect + update)", Rule().ge(1));
+    v("save_interval", save_interval, "checkpoint every N iterations", Rule().ge(1));
+    v("log_interval", log_interval, "metrics every N iterations", Rule().ge(1));
+    v("seed", seed, "seed of init, sampling and mini-batching");
+  }
+};
+
+struct PpoConfig {
+  PolicyNetConfig policy;
+  PpoAlgoConfig algorithm;
+  PpoRunnerConfig runner;
+
+  template <class V>
+  void visit(V& v) {
+    v("policy", policy, "actor / critic networks");
+    v("algorithm", algorithm, "the PPO update");
+    v("runner", runner, "collection and iteration loop");
+  }
+};
+
+/// Named presets: "paper" (the defaults above) and "small" (2-core: hidden (128, 128),
+/// 32 steps per env, 300 iterations, otherwise the paper's update). Throws ConfigError("preset")
+/// for another name.
+PpoConfig ppo_preset(const std::string& name);
+
+}  // namespace reorient::learn

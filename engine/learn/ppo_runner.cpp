@@ -1,0 +1,299 @@
+#include "engine/learn/ppo_runner.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+
+#include <chrono>
+#include <cmath>
+#include <map>
+
+#include "engine/core/error.h"
+#include "engine/learn/checkpoint.h"
+
+namespace reorient::learn {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// What a checkpoint holds besides the optimiser: the actor-critic and the runner's tensors.
+class RunnerStateImpl : public torch::nn::Module {
+ public:
+  RunnerStateImpl(ActorCritic model, torch::Tensor rng, torch::Tensor actor_obs,
+                  torch::Tensor critic_obs) {
+    register_module("policy", std::move(model));
+    register_buffer("rng_state", std::move(rng));
+    register_buffer("actor_obs", std::move(actor_obs));
+    register_buffer("critic_obs", std::move(critic_obs));
+  }
+};
+TORCH_MODULE(RunnerState);
+
+json episode_means(const std::deque<json>& window) {
+  std::map<std::string, std::pair<double, int>> acc;
+  for (const auto& e : window) {
+    for (const auto& [k, v] : e.items()) {
+      if (v.is_number() || v.is_boolean()) {
+        auto& a = acc[k];
+        a.first += v.is_boolean() ? (v.get<bool>() ? 1.0 : 0.0) : v.get<double>();
+        a.second += 1;
+      }
+    }
+  }
+  json out = json::object();
+  for (const auto& [k, a] : acc) out[k] = a.first / a.second;
+  return out;
+}
+
+}  // namespace
+
+PpoRunner::PpoRunner(VecEnv& env, ActorInput& input, const PpoConfig& cfg,
+                     const std::string& config_path)
+    : env_(env), input_(input), cfg_(cfg), spec_(env.spec()) {
+  const long batch = static_cast<long>(spec_.num_envs) * cfg.runner.num_steps_per_env;
+  if (batch < cfg.algorithm.num_mini_batches)
+    throw ConfigError(config_path + ".algorithm.num_mini_batches",
+                      "more mini-batches than samples per rollout (" + std::to_string(batch) +
+                          " = num_envs x num_steps_per_env)");
+  if (spec_.num_actions <= 0 || spec_.critic_dim <= 0)
+    throw RunError("environment spec has no actions or no critic observation");
+  torch::manual_seed(cfg.runner.seed);  // default init of the linear layers
+  model_ = ActorCritic(input.dim(), spec_.critic_dim, spec_.num_actions, cfg.policy);
+  ppo_ = std::make_unique<Ppo>(model_, cfg.algorithm);
+  storage_ = std::make_unique<RolloutStorage>(cfg.runner.num_steps_per_env, spec_.num_envs,
+                                              input.dim(), spec_.critic_dim, spec_.num_actions);
+  gen_ = at::make_generator<at::CPUGeneratorImpl>(cfg.runner.seed ^ 0x9e3779b97f4a7c15ULL);
+  observe(env_.reset());
+}
+
+void PpoRunner::observe(const VecStep& step) {
+  actor_obs_ = input_.features(step);
+  critic_obs_ = step.critic_obs.detach().to(torch::kFloat32);
+  // Statistics over every observation received, the whole env batch at once (RSL-RL).
+  model_->update_normalizers(actor_obs_, critic_obs_);
+}
+
+IterationStats PpoRunner::iterate() {
+  IterationStats st;
+  const auto t0 = Clock::now();
+  const double gamma = cfg_.algorithm.gamma;
+  double reward_sum = 0;
+  for (int t = 0; t < cfg_.runner.num_steps_per_env; ++t) {
+    Transition tr;
+    {
+      torch::NoGradGuard no_grad;
+      auto [mean, std] = model_->distribution(actor_obs_);
+      tr.actions = mean + std * torch::randn(mean.sizes(), gen_);
+      tr.log_probs = ActorCriticImpl::log_prob(mean, std, tr.actions);
+      tr.values = model_->value(critic_obs_);
+      tr.mean = mean;
+      tr.std = std;
+    }
+    tr.actor_obs = actor_obs_;
+    tr.critic_obs = critic_obs_;
+    const VecStep next = env_.step(tr.actions);
+    const auto reward = next.reward.to(torch::kFloat32);
+    reward_sum += reward.mean().item<double>();
+    tr.rewards = bootstrap_time_outs(reward, tr.values, next.truncated, gamma);
+    tr.dones = torch::logical_or(next.terminated, next.truncated).to(torch::kFloat32);
+    storage_->add(tr);
+    for (const auto& e : next.finished) {
+      window_.push_back(e);
+      if (window_.size() > 100) window_.pop_front();
+    }
+    st.episodes_finished += static_cast<int>(next.finished.size());
+    observe(next);
+  }
+  torch::Tensor last_values;
+  {
+    torch::NoGradGuard no_grad;
+    last_values = model_->value(critic_obs_);
+  }
+  storage_->compute_returns(last_values, gamma, cfg_.algorithm.lam,
+                            !cfg_.algorithm.normalize_advantage_per_mini_batch);
+  st.collection_s = seconds_since(t0);
+
+  const auto t1 = Clock::now();
+  st.update = ppo_->update(*storage_, gen_);
+  storage_->clear();
+  st.learn_s = seconds_since(t1);
+  if (!st.update.finite)
+    throw RunError("non-finite PPO loss in the update of iteration " +
+                   std::to_string(iteration_ + 1) + " (diverged: NaN/inf in loss or KL)");
+  ++iteration_;
+  st.iteration = iteration_;
+  st.mean_reward = reward_sum / cfg_.runner.num_steps_per_env;
+  st.episode = episode_means(window_);
+  const double steps = static_cast<double>(spec_.num_envs) * cfg_.runner.num_steps_per_env;
+  st.env_steps_per_s = steps / std::max(1e-9, st.collection_s + st.learn_s);
+  return st;
+}
+
+bool PpoRunner::train(RunContext& ctx, const std::string& checkpoint_name,
+                      const std::function<void(const IterationStats&)>& on_iteration) {
+  const auto ckpt = ctx.artifacts_dir() / checkpoint_name;
+  if (const auto from = ctx.resume_from()) {
+    const bool exact = load(*from);
+    ctx.log("resumed from " + from->string() + " at iteration " + std::to_string(iteration_) +
+            (exact ? " (env state restored)" : " (env reset: this env cannot save its state)"));
+  }
+  const int total = cfg_.runner.iterations;
+  int last_saved = -1;
+  while (iteration_ < total) {
+    if (ctx.should_stop()) {
+      save(ckpt);
+      ctx.artifact(checkpoint_name);
+      ctx.log("stopped at iteration " + std::to_string(iteration_) + "; checkpoint written");
+      return false;
+    }
+    IterationStats st;
+    try {
+      st = iterate();
+    } catch (const RunError& e) {
+      throw RunError(std::string(e.what()) + "; " +
+                     (last_saved >= 0 ? "the last checkpoint " + ckpt.string() +
+                                            " (iteration " + std::to_string(last_saved) +
+                                            ") is kept"
+                                      : std::string("no checkpoint was written yet")));
+    }
+    const std::int64_t it = st.iteration;
+    if (it % cfg_.runner.log_interval == 0 || it == total) {
+      const auto& u = st.update;
+      ctx.metric(it, "mean_reward", st.mean_reward);
+      ctx.metric(it, "kl", u.kl);
+      ctx.metric(it, "learning_rate", u.learning_rate);
+      ctx.metric(it, "entropy", u.entropy);
+      ctx.metric(it, "value_loss", u.value_loss);
+      ctx.metric(it, "surrogate_loss", u.surrogate_loss);
+      ctx.metric(it, "action_std", u.action_std);
+      ctx.metric(it, "env_steps_per_s", st.env_steps_per_s);
+      ctx.metric(it, "collection_s", st.collection_s);
+      ctx.metric(it, "learn_s", st.learn_s);
+      for (const auto& [k, v] : st.episode.items()) {
+        const std::string name = k == "success" ? "success_rate"
+                                 : k == "length" ? "episode_length"
+                                 : k == "return" ? "episode_return"
+                                                 : k;
+        ctx.metric(it, name, v.get<double>());
+      }
+    }
+    char msg[160];
+    std::snprintf(msg, sizeof msg, "iteration %d/%d reward %.3f kl %.4f lr %.2e", st.iteration,
+                  total, st.mean_reward, st.update.kl, st.update.learning_rate);
+    ctx.progress(static_cast<double>(iteration_) / total, msg);
+    if (on_iteration) on_iteration(st);
+    if (iteration_ % cfg_.runner.save_interval == 0 || iteration_ == total) {
+      save(ckpt);
+      ctx.artifact(checkpoint_name);
+      last_saved = iteration_;
+    }
+  }
+  return true;
+}
+
+void PpoRunner::save(const std::filesystem::path& path) const {
+  RunnerState state(model_, gen_.get_state(), actor_obs_, critic_obs_);
+  json meta = {{"format", "reorient.ppo/1"},
+               {"iteration", iteration_},
+               {"learning_rate", ppo_->learning_rate()},
+               {"actor_input", input_.name()},
+               {"actor_dim", input_.dim()},
+               {"critic_dim", spec_.critic_dim},
+               {"num_actions", spec_.num_actions},
+               {"num_envs", spec_.num_envs},
+               {"actor_layout", spec_.actor_layout},
+               {"critic_layout", spec_.critic_layout},
+               {"ppo", config::to_json(cfg_)}};
+  meta["episode_window"] = json::array();
+  for (const auto& e : window_) meta["episode_window"].push_back(e);
+  if (const auto* r = dynamic_cast<const ResumableEnv*>(&env_)) meta["env_state"] = r->save_state();
+  save_checkpoint(path, *state, &ppo_->optimizer(), meta);
+}
+
+bool PpoRunner::load(const std::filesystem::path& path) {
+  const json head = read_checkpoint_meta(path);
+  if (head.value("format", "") != "reorient.ppo/1")
+    throw RunError("checkpoint " + path.string() + " is not a PPO checkpoint");
+  for (const char* k : {"actor_dim", "critic_dim", "num_actions"}) {
+    const int want = std::string(k) == "actor_dim" ? input_.dim()
+                     : std::string(k) == "critic_dim" ? spec_.critic_dim
+                                                      : spec_.num_actions;
+    if (head.value(k, -1) != want)
+      throw RunError("checkpoint " + path.string() + " has " + k + " " +
+                     std::to_string(head.value(k, -1)) + ", this run needs " +
+                     std::to_string(want));
+  }
+  auto rng = gen_.get_state();
+  RunnerState state(model_, rng, actor_obs_.clone(), critic_obs_.clone());
+  const json meta = load_checkpoint(path, *state, &ppo_->optimizer());
+  const auto buffers = state->named_buffers(/*recurse=*/false);
+  gen_.set_state(buffers["rng_state"]);
+  iteration_ = meta.at("iteration").get<int>();
+  ppo_->set_learning_rate(meta.at("learning_rate").get<double>());
+  window_.clear();
+  for (const auto& e : meta.value("episode_window", json::array())) window_.push_back(e);
+  auto* resumable = dynamic_cast<ResumableEnv*>(&env_);
+  if (resumable && meta.contains("env_state") &&
+      meta.value("num_envs", -1) == spec_.num_envs) {
+    resumable->load_state(meta["env_state"]);
+    actor_obs_ = buffers["actor_obs"].clone();
+    critic_obs_ = buffers["critic_obs"].clone();
+    return true;
+  }
+  // The env cannot continue its episodes: start new ones (normalisers already hold the old data).
+  const VecStep first = env_.reset();
+  actor_obs_ = input_.features(first);
+  critic_obs_ = first.critic_obs.detach().to(torch::kFloat32);
+  return false;
+}
+
+ActorCritic load_policy(const std::filesystem::path& path, json* meta) {
+  const json head = read_checkpoint_meta(path);
+  if (head.value("format", "") != "reorient.ppo/1")
+    throw RunError("checkpoint " + path.string() + " is not a PPO checkpoint");
+  const auto cfg = config::parse<PpoConfig>(head.at("ppo"), "checkpoint.ppo");
+  ActorCritic model(head.at("actor_dim").get<int>(), head.at("critic_dim").get<int>(),
+                    head.at("num_actions").get<int>(), cfg.policy);
+  RunnerState state(model, torch::zeros({0}, torch::kUInt8), torch::zeros({0}),
+                    torch::zeros({0}));
+  load_checkpoint(path, *state, nullptr);
+  if (meta) *meta = head;
+  return model;
+}
+
+std::vector<json> run_deterministic_episodes(ActorCritic model, ActorInput& input, VecEnv& env,
+                                             int max_steps) {
+  const int n = env.spec().num_envs;
+  std::vector<json> first(n);
+  std::vector<bool> done(n, false);
+  int remaining = n;
+  VecStep step = env.reset();
+  for (int t = 0; t < max_steps && remaining > 0; ++t) {
+    const auto actions = model->act_inference(input.features(step));
+    step = env.step(actions);
+    const auto ended = torch::logical_or(step.terminated, step.truncated).to(torch::kBool);
+    const auto ended_acc = ended.accessor<bool, 1>();
+    std::size_t k = 0;
+    for (int e = 0; e < n; ++e) {
+      if (!ended_acc[e]) continue;
+      if (k >= step.finished.size())
+        throw RunError("environment reported fewer finished episodes than done flags");
+      if (!done[e]) {
+        first[e] = step.finished[k];
+        done[e] = true;
+        --remaining;
+      }
+      ++k;
+    }
+    if (k != step.finished.size())
+      throw RunError("environment reported more finished episodes than done flags");
+  }
+  std::vector<json> out;
+  for (int e = 0; e < n; ++e)
+    if (done[e]) out.push_back(first[e]);
+  return out;
+}
+
+}  // namespace reorient::learn

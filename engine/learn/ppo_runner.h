@@ -1,0 +1,104 @@
+// PPO's on-policy runner (RSL-RL runners/): collect num_steps_per_env steps of every env with
+// the stochastic policy, GAE, update; metrics to a RunContext; checkpoints and exact resume.
+//
+// Example:
+//   learn::PointReachEnv env(env_cfg);
+//   learn::IdentityActorInput input(env.spec());
+//   learn::PpoRunner runner(env, input, learn::ppo_preset("small"));
+//   runner.train(ctx);   // resumes from ctx.resume_from(), checkpoints to artifacts/policy.pt
+#pragma once
+
+#include <torch/torch.h>
+
+#include <deque>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "engine/core/run_context.h"
+#include "engine/learn/ppo.h"
+#include "engine/learn/ppo_actor_input.h"
+#include "engine/learn/vec_env.h"
+
+namespace reorient::learn {
+
+/// Optional interface of a VecEnv whose complete state (bodies, step counters, RNG streams) can
+/// be saved: with it, a resumed run continues bit for bit; without it the env is reset on resume.
+class ResumableEnv {
+ public:
+  virtual ~ResumableEnv() = default;
+  virtual json save_state() const = 0;
+  virtual void load_state(const json& state) = 0;  ///< throws RunError on a mismatched state
+};
+
+/// One iteration's figures. Episode figures are means over the last 100 finished episodes
+/// (RSL-RL's window); `episode` holds the mean of every numeric key the env reports in
+/// VecStep::finished ("return", "length", "successes", "consecutive_successes", ...), with
+/// boolean keys as rates.
+struct IterationStats {
+  int iteration = 0;          ///< 1-based: the iteration just completed
+  UpdateStats update;
+  double mean_reward = 0;     ///< mean env reward per step over the rollout
+  json episode = json::object();
+  int episodes_finished = 0;  ///< in this iteration
+  double collection_s = 0, learn_s = 0, env_steps_per_s = 0;
+};
+
+class PpoRunner {
+ public:
+  /// Builds the actor-critic (actor width input.dim(), critic width spec.critic_dim), Adam and the
+  /// storage; seeds init, sampling and permutations from cfg.runner.seed; resets the env.
+  /// Throws ConfigError("config.ppo.algorithm.num_mini_batches") when the rollout is smaller
+  /// than the number of mini-batches.
+  PpoRunner(VecEnv& env, ActorInput& input, const PpoConfig& cfg,
+            const std::string& config_path = "config.ppo");
+
+  /// One collect + update. Throws RunError on a non-finite loss (nothing is stepped).
+  IterationStats iterate();
+  /// Until cfg.runner.iterations: resumes from ctx.resume_from() when set, writes metrics every
+  /// log_interval, checkpoints `checkpoint_name` every save_interval, at the end and when
+  /// ctx.should_stop() (then returns false). A non-finite loss throws RunError and leaves the
+  /// last checkpoint as it was. `on_iteration` (optional) sees every iteration's stats.
+  bool train(RunContext& ctx, const std::string& checkpoint_name = "policy.pt",
+             const std::function<void(const IterationStats&)>& on_iteration = {});
+
+  /// Checkpoint: actor-critic + normalisers, Adam, iteration, lr, sampling RNG, current
+  /// observations, episode window and (ResumableEnv) the env state.
+  void save(const std::filesystem::path& path) const;
+  /// Restores what save() wrote. Returns true when the env state was restored too (exact resume).
+  bool load(const std::filesystem::path& path);
+
+  int iteration() const { return iteration_; }
+  ActorCritic model() const { return model_; }
+  Ppo& algorithm() { return *ppo_; }
+  const PpoConfig& config() const { return cfg_; }
+
+ private:
+  void observe(const VecStep& step);
+
+  VecEnv& env_;
+  ActorInput& input_;
+  PpoConfig cfg_;
+  VecEnvSpec spec_;
+  ActorCritic model_{nullptr};
+  std::unique_ptr<Ppo> ppo_;
+  std::unique_ptr<RolloutStorage> storage_;
+  torch::Generator gen_;
+  torch::Tensor actor_obs_, critic_obs_;  ///< current (E, Da), (E, Dc)
+  std::deque<json> window_;               ///< last 100 finished episodes
+  int iteration_ = 0;
+};
+
+/// The actor-critic (with its normalisers) of a checkpoint written by PpoRunner::save, for
+/// evaluation; `meta` (optional) receives the header. Throws RunError for another file.
+ActorCritic load_policy(const std::filesystem::path& path, json* meta = nullptr);
+
+/// Deterministic evaluation (actions = policy mean): steps `env` from reset() until every env
+/// finished one episode (or max_steps) and returns those first episodes' `finished` entries,
+/// one per env. Assumes the env lists VecStep::finished in ascending env order (RunError when
+/// the count disagrees with the done flags).
+std::vector<json> run_deterministic_episodes(ActorCritic model, ActorInput& input, VecEnv& env,
+                                             int max_steps);
+
+}  // namespace reorient::learn

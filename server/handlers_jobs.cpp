@@ -1,0 +1,273 @@
+// Handlers of the job resource: health, version, kinds, submit, list, get, cancel, resume,
+// delete.
+#include <algorithm>
+#include <cctype>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include "engine/jobs/registry.h"
+#include "server/app.h"
+#include "server/handlers.h"
+#include "server/problem.h"
+#include "server/request_guard.h"
+#include "server/version.h"
+
+namespace reorient::api {
+namespace {
+
+constexpr int kMaxPageSize = 1000;
+
+std::string job_url(std::int64_t id) { return "/api/jobs/" + std::to_string(id); }
+
+std::optional<std::string> idempotency_key(const httplib::Request& req) {
+  if (!req.has_header("Idempotency-Key")) return std::nullopt;
+  std::string k = req.get_header_value("Idempotency-Key");
+  // RFC 8941 sf-string form ("...") is accepted as well as a bare token.
+  if (k.size() >= 2 && k.front() == '"' && k.back() == '"') k = k.substr(1, k.size() - 2);
+  const bool printable =
+      std::all_of(k.begin(), k.end(), [](char c) { return c > 0x20 && c < 0x7f; });
+  if (k.empty() || k.size() > 200 || !printable)
+    throw ApiError(400, "Idempotency-Key must be 1 to 200 printable ASCII characters",
+                   "Idempotency-Key");
+  return k;
+}
+
+}  // namespace
+
+void only_params(const httplib::Request& req, std::initializer_list<const char*> known) {
+  for (const auto& [name, value] : req.params) {
+    if (name == "access_token") continue;
+    bool ok = false;
+    for (const char* k : known) ok |= name == k;
+    if (!ok) {
+      std::string list;
+      for (const char* k : known) list += std::string(list.empty() ? "" : ", ") + k;
+      throw ApiError(400,
+                     "unknown query parameter \"" + name.substr(0, 40) + "\"" +
+                         (list.empty() ? " (this endpoint takes none)" : " (known: " + list + ")"),
+                     name.substr(0, 40));
+    }
+  }
+}
+
+void send_json(httplib::Response& res, const json& body, int status) {
+  res.status = status;
+  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
+}
+
+std::int64_t existing_job_id(App& app, const httplib::Request& req) {
+  const std::int64_t id = parse_id(req.matches[1], "job id");
+  if (!app.store.job_state(id)) throw ApiError(404, "no job " + std::to_string(id));
+  return id;
+}
+
+void get_health(App& app, const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  send_json(res, {{"status", "ok"},
+                  {"version", REORIENT_VERSION},
+                  {"scheduler", app.scheduler.status()},
+                  {"streams", {{"active", app.hub.active()}, {"max", app.hub.max()}}}});
+}
+
+void get_version(App&, const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  send_json(res, version_info());
+}
+
+void get_kinds(App&, const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  send_json(res, builtin_registry().describe());
+}
+
+void list_jobs(App& app, const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {"state", "kind", "limit", "offset"});
+  store::JobFilter f;
+  if (req.has_param("state")) {
+    const std::string s = req.get_param_value("state");
+    f.state = store::parse_state(s);
+    if (!f.state)
+      throw ApiError(400, "unknown state \"" + s.substr(0, 40) + "\" (" + store::state_list() + ")",
+                     "state");
+  }
+  if (req.has_param("kind")) {
+    f.kind = req.get_param_value("kind");
+    if (f.kind->empty() || f.kind->size() > 200)
+      throw ApiError(400, "kind must be 1 to 200 characters", "kind");
+  }
+  if (req.has_param("limit"))
+    f.limit =
+        static_cast<int>(parse_int_param(req.get_param_value("limit"), "limit", 1, kMaxPageSize));
+  if (req.has_param("offset"))
+    f.offset = static_cast<int>(
+        parse_int_param(req.get_param_value("offset"), "offset", 0, 1'000'000'000));
+  std::int64_t total = 0;
+  json jobs = json::array();
+  for (const auto& j : app.store.list_jobs(f, &total)) jobs.push_back(j.to_json());
+  send_json(res, {{"jobs", jobs}, {"total", total}, {"limit", f.limit}, {"offset", f.offset}});
+}
+
+void submit_job(App& app, const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  if (req.has_header("Content-Type")) {
+    const std::string ct = req.get_header_value("Content-Type");
+    if (ct.find("json") == std::string::npos)
+      throw ApiError(415,
+                     "Content-Type must be application/json, got \"" + ct.substr(0, 60) + "\"");
+  }
+  const auto key = idempotency_key(req);
+  const json doc = parse_json_body(req.body);
+  const JobSpec spec = builtin_registry().validate(doc);  // ConfigError -> 422 with the field
+  const auto created = app.store.create_job(spec, key, canonical_hash(doc));
+  if (created.created) {
+    app.scheduler.wake();
+    app.hub.notify();
+  }
+  auto job = app.store.job(created.id);
+  res.set_header("Location", job_url(created.id));
+  send_json(res,
+            {{"id", created.id},
+             {"state", job ? store::state_name(job->state) : "queued"},
+             {"url", job_url(created.id)},
+             {"created", created.created}},
+            created.created ? 201 : 200);
+}
+
+void get_job(App& app, const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  const auto id = existing_job_id(app, req);
+  auto job = app.store.job(id);
+  if (!job) throw ApiError(404, "no job " + std::to_string(id));
+  json j = job->to_json();
+  json series = json::array();
+  for (const auto& s : app.store.series(id))
+    series.push_back({{"name", s.name},
+                      {"count", s.count},
+                      {"last_step", s.last_step},
+                      {"last_value", s.last_value}});
+  j["metrics"] = series;
+  send_json(res, j);
+}
+
+void delete_job(App& app, const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  const auto id = parse_id(req.matches[1], "job id");
+  store::State state;
+  switch (app.store.delete_job(id, &state)) {
+    case store::DeleteOutcome::kNotFound:
+      throw ApiError(404, "no job " + std::to_string(id));
+    case store::DeleteOutcome::kNotTerminal:
+      throw ApiError(409, "job " + std::to_string(id) + " is " + store::state_name(state) +
+                              "; only finished jobs can be deleted (cancel it first)");
+    case store::DeleteOutcome::kDeleted:
+      break;
+  }
+  app.hub.notify();
+  send_json(res, {{"id", id}, {"deleted", true}});
+}
+
+void cancel_job(App& app, const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  const auto id = parse_id(req.matches[1], "job id");
+  store::State state;
+  const auto outcome = app.store.request_cancel(id, &state);
+  switch (outcome) {
+    case store::CancelOutcome::kNotFound:
+      throw ApiError(404, "no job " + std::to_string(id));
+    case store::CancelOutcome::kTerminal:
+      throw ApiError(
+          409, "job " + std::to_string(id) + " already ended (" + store::state_name(state) + ")");
+    case store::CancelOutcome::kCancelledQueued:
+      app.hub.notify();
+      send_json(res, {{"id", id}, {"state", "cancelled"}});
+      return;
+    case store::CancelOutcome::kRequested:
+    case store::CancelOutcome::kAlreadyRequested:
+      app.scheduler.wake();
+      app.hub.notify();
+      send_json(res,
+                {{"id", id},
+                 {"state", "running"},
+                 {"cancel_requested", true},
+                 {"grace_s", app.options.grace_s}},
+                202);
+      return;
+  }
+}
+
+void resume_job(App& app, const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  const auto id = parse_id(req.matches[1], "job id");
+  store::State state;
+  switch (app.store.resume(id, &state)) {
+    case store::ResumeOutcome::kNotFound:
+      throw ApiError(404, "no job " + std::to_string(id));
+    case store::ResumeOutcome::kNotResumable:
+      throw ApiError(409, "job " + std::to_string(id) + " is " + store::state_name(state) +
+                              "; only interrupted, failed or cancelled jobs can be resumed");
+    case store::ResumeOutcome::kQueued:
+      break;
+  }
+  app.scheduler.wake();
+  app.hub.notify();
+  auto job = app.store.job(id);
+  send_json(res,
+            {{"id", id},
+             {"state", "queued"},
+             {"attempt", job ? job->attempt : 0},
+             {"resume_from", job && job->resume_from ? json(*job->resume_from) : json()}},
+            202);
+}
+
+std::string content_type_for(const std::string& filename) {
+  const auto dot = filename.rfind('.');
+  std::string ext = dot == std::string::npos ? "" : filename.substr(dot + 1);
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  static const std::map<std::string, std::string> types = {
+      {"html", "text/html; charset=utf-8"},
+      {"js", "text/javascript; charset=utf-8"},
+      {"mjs", "text/javascript; charset=utf-8"},
+      {"css", "text/css; charset=utf-8"},
+      {"json", "application/json"},
+      {"map", "application/json"},
+      {"svg", "image/svg+xml"},
+      {"png", "image/png"},
+      {"jpg", "image/jpeg"},
+      {"jpeg", "image/jpeg"},
+      {"gif", "image/gif"},
+      {"ico", "image/x-icon"},
+      {"webp", "image/webp"},
+      {"woff", "font/woff"},
+      {"woff2", "font/woff2"},
+      {"txt", "text/plain; charset=utf-8"},
+      {"log", "text/plain; charset=utf-8"},
+      {"csv", "text/csv; charset=utf-8"},
+      {"ply", "application/x-ply"},
+      {"rcld", "application/x-reorient-cloud"},
+      {"wasm", "application/wasm"},
+      {"webmanifest", "application/manifest+json"}};
+  auto it = types.find(ext);
+  return it == types.end() ? "application/octet-stream" : it->second;
+}
+
+void send_file(httplib::Response& res, const std::string& path, const std::string& content_type) {
+  auto in = std::make_shared<std::ifstream>(path, std::ios::binary);
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!*in || ec || !std::filesystem::is_regular_file(path, ec))
+    throw ApiError(404, "no such file");
+  res.set_content_provider(static_cast<std::size_t>(size), content_type,
+                           [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                             char buf[64 * 1024];
+                             in->clear();
+                             in->seekg(static_cast<std::streamoff>(offset));
+                             const auto want =
+                                 static_cast<std::streamsize>(std::min(length, sizeof buf));
+                             in->read(buf, want);
+                             const auto got = in->gcount();
+                             if (got <= 0) return false;
+                             return sink.write(buf, static_cast<std::size_t>(got));
+                           });
+}
+
+}  // namespace reorient::api

@@ -1,0 +1,129 @@
+#include "server/process.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+#include <vector>
+
+namespace reorient {
+namespace {
+
+// Between fork and exec only async-signal-safe calls are allowed: everything is prepared
+// before fork, the child only rewires descriptors and signals.
+void close_from(int first) {
+#ifdef SYS_close_range
+  if (::syscall(SYS_close_range, first, ~0U, 0) == 0) return;
+#endif
+  const long max = ::sysconf(_SC_OPEN_MAX);
+  for (long fd = first; fd < (max > 0 ? max : 65536); ++fd) ::close(static_cast<int>(fd));
+}
+
+}  // namespace
+
+std::filesystem::path self_executable() {
+  std::error_code ec;
+  auto p = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) throw std::runtime_error("cannot resolve /proc/self/exe: " + ec.message());
+  return p;
+}
+
+pid_t spawn_job_process(const std::filesystem::path& exe, std::int64_t job_id,
+                        const std::filesystem::path& data_dir,
+                        const std::filesystem::path& log_path) {
+  std::filesystem::create_directories(log_path.parent_path());
+  const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (log_fd < 0)
+    throw std::runtime_error("cannot open " + log_path.string() + ": " + std::strerror(errno));
+  const int null_fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+  const std::string exe_s = exe.string(), id_s = std::to_string(job_id);
+  const std::string data_s = std::filesystem::absolute(data_dir).string();
+  std::vector<const char*> argv = {exe_s.c_str(), "run",          "--job", id_s.c_str(),
+                                   "--data",      data_s.c_str(), nullptr};
+  const char* exec_failed = "reorient: cannot execute the job process\n";
+
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    const int err = errno;
+    ::close(log_fd);
+    if (null_fd >= 0) ::close(null_fd);
+    throw std::runtime_error(std::string("fork failed: ") + std::strerror(err));
+  }
+  if (pid == 0) {
+    ::setpgid(0, 0);  // a Ctrl-C on the server's terminal does not reach the job
+    if (null_fd >= 0) ::dup2(null_fd, STDIN_FILENO);
+    ::dup2(log_fd, STDOUT_FILENO);
+    ::dup2(log_fd, STDERR_FILENO);
+    close_from(3);
+    struct sigaction sa;
+    std::memset(&sa, 0, sizeof sa);
+    sa.sa_handler = SIG_DFL;
+    for (int sig : {SIGPIPE, SIGTERM, SIGINT, SIGHUP, SIGCHLD}) ::sigaction(sig, &sa, nullptr);
+    sigset_t none;
+    sigemptyset(&none);
+    ::sigprocmask(SIG_SETMASK, &none, nullptr);
+    ::execv(argv[0], const_cast<char* const*>(argv.data()));
+    ssize_t ignored = ::write(STDERR_FILENO, exec_failed, std::strlen(exec_failed));
+    (void)ignored;
+    ::_exit(127);
+  }
+  ::close(log_fd);
+  if (null_fd >= 0) ::close(null_fd);
+  return pid;
+}
+
+bool is_job_process(pid_t pid, std::int64_t job_id) {
+  if (pid <= 0) return false;
+  if (::kill(pid, 0) != 0 && errno == ESRCH) return false;
+  const std::string proc = "/proc/" + std::to_string(pid);
+  {
+    std::ifstream stat(proc + "/stat");
+    std::string content((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+    const auto close_paren = content.rfind(')');
+    if (close_paren == std::string::npos || close_paren + 2 >= content.size()) return false;
+    if (content[close_paren + 2] == 'Z' || content[close_paren + 2] == 'X') return false;
+  }
+  std::ifstream cmd(proc + "/cmdline", std::ios::binary);
+  std::vector<std::string> args;
+  std::string arg;
+  while (std::getline(cmd, arg, '\0')) args.push_back(arg);
+  bool is_run = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "run") is_run = true;
+    if (is_run && args[i] == "--job" && i + 1 < args.size() &&
+        args[i + 1] == std::to_string(job_id))
+      return true;
+  }
+  return false;
+}
+
+std::string log_tail(const std::filesystem::path& path, std::size_t max_lines,
+                     std::size_t max_bytes) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) return "";
+  const std::streamoff size = in.tellg();
+  const std::streamoff start = size > static_cast<std::streamoff>(max_bytes)
+                                   ? size - static_cast<std::streamoff>(max_bytes)
+                                   : 0;
+  in.seekg(start);
+  std::string buf(static_cast<std::size_t>(size - start), '\0');
+  in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+  if (start > 0) {
+    const auto nl = buf.find('\n');
+    buf = nl == std::string::npos ? "" : buf.substr(nl + 1);
+  }
+  std::size_t lines = 0, pos = buf.size();
+  if (pos > 0 && buf[pos - 1] == '\n') --pos;
+  while (pos > 0) {
+    if (buf[pos - 1] == '\n' && ++lines >= max_lines) break;
+    --pos;
+  }
+  return buf.substr(pos);
+}
+
+}  // namespace reorient

@@ -1,0 +1,30 @@
+// Job processes: start `reorient run --job ID --data DIR` detached from the server (own process
+// group, stdout/stderr appended to the job's log.txt, no inherited descriptors), recognise one
+// after a server restart, and read the tail of its log.
+#pragma once
+
+#include <sys/types.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+namespace reorient {
+
+/// This executable (/proc/self/exe).
+std::filesystem::path self_executable();
+
+/// Starts the job process; returns its pid. Throws std::runtime_error when fork or the log file
+/// fail (an exec failure shows as exit status 127 with the reason in the log).
+pid_t spawn_job_process(const std::filesystem::path& exe, std::int64_t job_id,
+                        const std::filesystem::path& data_dir,
+                        const std::filesystem::path& log_path);
+
+/// True when `pid` is alive (not a zombie) and its command line is `... run --job <id> ...`.
+bool is_job_process(pid_t pid, std::int64_t job_id);
+
+/// The last lines of a log file (at most max_lines and max_bytes), "" when unreadable.
+std::string log_tail(const std::filesystem::path& path, std::size_t max_lines = 40,
+                     std::size_t max_bytes = 8192);
+
+}  // namespace reorient

@@ -1,0 +1,468 @@
+#include "server/store.h"
+
+#include <chrono>
+#include <system_error>
+
+namespace reorient::store {
+namespace {
+
+constexpr int kSchemaVersion = 1;
+constexpr std::size_t kMaxIdleConnections = 16;
+
+const char* kSchema = R"SQL(
+CREATE TABLE IF NOT EXISTS jobs(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  kind TEXT NOT NULL,
+  name TEXT NOT NULL DEFAULT '',
+  spec TEXT NOT NULL,
+  state TEXT NOT NULL,
+  created_at REAL NOT NULL,
+  queued_at REAL NOT NULL,
+  started_at REAL,
+  finished_at REAL,
+  pid INTEGER,
+  exit_status INTEGER,
+  signal INTEGER,
+  error TEXT,
+  log_tail TEXT,
+  progress REAL NOT NULL DEFAULT 0,
+  message TEXT NOT NULL DEFAULT '',
+  eta_s REAL,
+  attempt INTEGER NOT NULL DEFAULT 0,
+  resume_from TEXT,
+  checkpoint TEXT,
+  cancel_requested INTEGER NOT NULL DEFAULT 0,
+  summary TEXT,
+  idem_key TEXT UNIQUE,
+  idem_hash TEXT);
+CREATE INDEX IF NOT EXISTS jobs_state ON jobs(state, queued_at, id);
+CREATE TABLE IF NOT EXISTS events(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  type TEXT NOT NULL,
+  time REAL NOT NULL,
+  step INTEGER,
+  name TEXT,
+  value REAL,
+  data TEXT);
+CREATE INDEX IF NOT EXISTS events_job ON events(job_id, id);
+CREATE INDEX IF NOT EXISTS events_metric ON events(job_id, name, id) WHERE type = 'metric';
+CREATE TABLE IF NOT EXISTS metric_series(
+  job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  name TEXT NOT NULL,
+  count INTEGER NOT NULL,
+  last_step INTEGER NOT NULL,
+  last_value REAL NOT NULL,
+  PRIMARY KEY(job_id, name)) WITHOUT ROWID;
+CREATE TABLE IF NOT EXISTS snapshots(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  kind TEXT NOT NULL,
+  name TEXT NOT NULL,
+  step INTEGER NOT NULL,
+  mime TEXT NOT NULL,
+  path TEXT NOT NULL,
+  size INTEGER NOT NULL,
+  time REAL NOT NULL);
+CREATE INDEX IF NOT EXISTS snapshots_job ON snapshots(job_id, kind, id);
+CREATE TABLE IF NOT EXISTS artifacts(
+  job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  path TEXT NOT NULL,
+  size INTEGER NOT NULL,
+  time REAL NOT NULL,
+  PRIMARY KEY(job_id, path)) WITHOUT ROWID;
+)SQL";
+
+const char* kJobColumns =
+    "id, kind, name, spec, state, created_at, queued_at, started_at, finished_at, pid, "
+    "exit_status, signal, error, log_tail, progress, message, eta_s, attempt, resume_from, "
+    "checkpoint, cancel_requested, summary";
+
+Job read_job(const Stmt& s) {
+  Job j;
+  j.id = s.i64(0);
+  j.kind = s.text(1);
+  j.name = s.text(2);
+  j.spec = json::parse(s.text(3));
+  j.state = parse_state(s.text(4)).value_or(State::kFailed);
+  j.created_at = s.f64(5);
+  j.queued_at = s.f64(6);
+  j.started_at = s.opt_f64(7);
+  j.finished_at = s.opt_f64(8);
+  j.pid = s.opt_i64(9);
+  j.exit_status = s.opt_i64(10);
+  j.signal = s.opt_i64(11);
+  j.error = s.opt_text(12);
+  j.log_tail = s.opt_text(13);
+  j.progress.fraction = s.f64(14);
+  j.progress.message = s.text(15);
+  j.progress.eta_s = s.opt_f64(16);
+  j.attempt = s.i64(17);
+  j.resume_from = s.opt_text(18);
+  j.checkpoint = s.opt_text(19);
+  j.cancel_requested = s.i64(20) != 0;
+  if (auto sum = s.opt_text(21)) j.summary = json::parse(*sum);
+  return j;
+}
+
+std::optional<Job> load_job(Db& db, std::int64_t id) {
+  auto s = db.prepare(std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?");
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  return read_job(s);
+}
+
+template <class T>
+json opt(const std::optional<T>& v) {
+  return v ? json(*v) : json(nullptr);
+}
+
+}  // namespace
+
+const char* state_name(State s) {
+  switch (s) {
+    case State::kQueued:
+      return "queued";
+    case State::kRunning:
+      return "running";
+    case State::kSucceeded:
+      return "succeeded";
+    case State::kFailed:
+      return "failed";
+    case State::kCancelled:
+      return "cancelled";
+    case State::kInterrupted:
+      return "interrupted";
+  }
+  return "failed";
+}
+
+std::optional<State> parse_state(const std::string& s) {
+  for (State st : {State::kQueued, State::kRunning, State::kSucceeded, State::kFailed,
+                   State::kCancelled, State::kInterrupted})
+    if (s == state_name(st)) return st;
+  return std::nullopt;
+}
+
+bool is_terminal(State s) { return s != State::kQueued && s != State::kRunning; }
+
+std::string state_list() { return "queued, running, succeeded, failed, cancelled, interrupted"; }
+
+double now() {
+  using namespace std::chrono;
+  return duration<double>(system_clock::now().time_since_epoch()).count();
+}
+
+json Job::to_json() const {
+  json j = json::object();
+  j["id"] = id;
+  j["kind"] = kind;
+  j["name"] = name;
+  j["state"] = state_name(state);
+  j["created_at"] = created_at;
+  j["queued_at"] = queued_at;
+  j["started_at"] = opt(started_at);
+  j["finished_at"] = opt(finished_at);
+  j["progress"] = {{"fraction", progress.fraction},
+                   {"message", progress.message},
+                   {"eta_s", opt(progress.eta_s)}};
+  j["attempt"] = attempt;
+  j["pid"] = opt(pid);
+  j["exit_status"] = opt(exit_status);
+  j["signal"] = opt(signal);
+  j["error"] = opt(error);
+  j["log_tail"] = opt(log_tail);
+  j["cancel_requested"] = cancel_requested;
+  j["resume_from"] = opt(resume_from);
+  j["checkpoint"] = opt(checkpoint);
+  j["summary"] = summary;
+  j["spec"] = spec;
+  return j;
+}
+
+std::int64_t insert_event(Db& db, std::int64_t job_id, const std::string& type, double time,
+                          const json& data) {
+  auto s = db.prepare("INSERT INTO events(job_id, type, time, data) VALUES(?, ?, ?, ?)");
+  s.bind(1, job_id).bind(2, type).bind(3, time).bind(4, data.dump());
+  s.run();
+  return db.last_insert_id();
+}
+
+std::int64_t insert_metric(Db& db, std::int64_t job_id, std::int64_t step, const std::string& name,
+                           double value, double time) {
+  auto s = db.prepare(
+      "INSERT INTO events(job_id, type, time, step, name, value) VALUES(?, 'metric', ?, ?, ?, ?)");
+  s.bind(1, job_id).bind(2, time).bind(3, step).bind(4, name).bind(5, value);
+  s.run();
+  return db.last_insert_id();
+}
+
+bool apply_finish(Db& db, std::int64_t job_id, std::initializer_list<State> from, const Finish& f) {
+  std::string in;
+  for (State s : from) in += std::string(in.empty() ? "" : ", ") + "'" + state_name(s) + "'";
+  auto s = db.prepare(
+      "UPDATE jobs SET state = ?1, finished_at = ?2, error = COALESCE(?3, error), "
+      "exit_status = COALESCE(?4, exit_status), signal = COALESCE(?5, signal), "
+      "log_tail = COALESCE(?6, log_tail), summary = COALESCE(?7, summary), "
+      "progress = CASE WHEN ?1 = 'succeeded' THEN 1.0 ELSE progress END, "
+      "eta_s = CASE WHEN ?1 = 'succeeded' THEN 0.0 ELSE NULL END "
+      "WHERE id = ?8 AND state IN (" +
+      in + ")");
+  s.bind(1, state_name(f.state)).bind(2, now()).bind(3, f.error).bind(4, f.exit_status);
+  s.bind(5, f.signal).bind(6, f.log_tail);
+  if (f.summary)
+    s.bind(7, f.summary->dump());
+  else
+    s.bind_null(7);
+  s.bind(8, job_id);
+  s.run();
+  if (db.changes() != 1) return false;
+  json ev = {{"state", state_name(f.state)}};
+  if (f.error) ev["error"] = *f.error;
+  if (f.exit_status) ev["exit_status"] = *f.exit_status;
+  if (f.signal) ev["signal"] = *f.signal;
+  insert_event(db, job_id, "state", now(), ev);
+  return true;
+}
+
+Store::Store(fs::path data_dir) : data_dir_(std::move(data_dir)) {
+  std::error_code ec;
+  fs::create_directories(data_dir_ / "runs", ec);
+  if (ec)
+    throw StoreError("cannot create data directory " + data_dir_.string() + ": " + ec.message());
+  db_path_ = data_dir_ / "reorient.db";
+  create_schema();
+}
+
+Store::~Store() = default;
+
+fs::path Store::run_dir(std::int64_t id) const { return data_dir_ / "runs" / std::to_string(id); }
+
+Store::Lease::~Lease() {
+  if (!db_) return;
+  std::lock_guard<std::mutex> lock(store_->pool_mu_);
+  if (store_->idle_.size() < kMaxIdleConnections) store_->idle_.push_back(std::move(db_));
+}
+
+Store::Lease Store::conn() {
+  {
+    std::lock_guard<std::mutex> lock(pool_mu_);
+    if (!idle_.empty()) {
+      auto db = std::move(idle_.back());
+      idle_.pop_back();
+      return Lease(this, std::move(db));
+    }
+  }
+  return Lease(this, std::make_unique<Db>(db_path_));
+}
+
+void Store::create_schema() {
+  auto c = conn();
+  auto v = c->prepare("PRAGMA user_version");
+  v.step();
+  const auto version = v.i64(0);
+  if (version > kSchemaVersion)
+    throw StoreError(db_path_.string() + " was written by a newer reorient (schema " +
+                     std::to_string(version) + ")");
+  Txn t(*c);
+  c->exec(kSchema);
+  c->exec("PRAGMA user_version = " + std::to_string(kSchemaVersion));
+  t.commit();
+}
+
+Store::Created Store::create_job(const JobSpec& spec, const std::optional<std::string>& idem_key,
+                                 const std::string& body_hash) {
+  auto c = conn();
+  Txn t(*c);
+  if (idem_key) {
+    auto q = c->prepare("SELECT id, idem_hash FROM jobs WHERE idem_key = ?");
+    q.bind(1, *idem_key);
+    if (q.step()) {
+      if (q.text(1) != body_hash)
+        throw IdempotencyConflict("Idempotency-Key \"" + *idem_key +
+                                  "\" was already used for a different request body (job " +
+                                  std::to_string(q.i64(0)) + ")");
+      return {q.i64(0), false};
+    }
+  }
+  const double t0 = now();
+  auto s = c->prepare(
+      "INSERT INTO jobs(kind, name, spec, state, created_at, queued_at, idem_key, idem_hash) "
+      "VALUES(?, ?, ?, 'queued', ?, ?, ?, ?)");
+  s.bind(1, spec.kind).bind(2, spec.name).bind(3, spec.to_json().dump()).bind(4, t0).bind(5, t0);
+  s.bind(6, idem_key);
+  if (idem_key)
+    s.bind(7, body_hash);
+  else
+    s.bind_null(7);
+  s.run();
+  const std::int64_t id = c->last_insert_id();
+  insert_event(*c, id, "state", t0, {{"state", "queued"}, {"attempt", 0}});
+  t.commit();
+  return {id, true};
+}
+
+std::optional<Job> Store::job(std::int64_t id) {
+  auto c = conn();
+  return load_job(*c, id);
+}
+
+std::optional<State> Store::job_state(std::int64_t id) {
+  auto c = conn();
+  auto s = c->prepare("SELECT state FROM jobs WHERE id = ?");
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  return parse_state(s.text(0));
+}
+
+std::vector<Job> Store::list_jobs(const JobFilter& f, std::int64_t* total) {
+  std::string where = " WHERE 1 = 1";
+  if (f.state) where += " AND state = ?1";
+  if (f.kind) where += " AND kind = ?2";
+  auto c = conn();
+  auto bind_filters = [&](Stmt& s) {
+    if (f.state) s.bind(1, state_name(*f.state));
+    if (f.kind) s.bind(2, *f.kind);
+  };
+  if (total) {
+    auto cnt = c->prepare("SELECT COUNT(*) FROM jobs" + where);
+    bind_filters(cnt);
+    cnt.step();
+    *total = cnt.i64(0);
+  }
+  auto s = c->prepare(std::string("SELECT ") + kJobColumns + " FROM jobs" + where +
+                      " ORDER BY id DESC LIMIT ?3 OFFSET ?4");
+  bind_filters(s);
+  s.bind(3, f.limit).bind(4, f.offset);
+  std::vector<Job> out;
+  while (s.step()) out.push_back(read_job(s));
+  return out;
+}
+
+std::vector<std::int64_t> Store::queued_jobs(int limit) {
+  auto c = conn();
+  auto s = c->prepare("SELECT id FROM jobs WHERE state = 'queued' ORDER BY queued_at, id LIMIT ?");
+  s.bind(1, limit);
+  std::vector<std::int64_t> out;
+  while (s.step()) out.push_back(s.i64(0));
+  return out;
+}
+
+std::vector<Job> Store::jobs_in_state(State st) {
+  auto c = conn();
+  auto s =
+      c->prepare(std::string("SELECT ") + kJobColumns + " FROM jobs WHERE state = ? ORDER BY id");
+  s.bind(1, state_name(st));
+  std::vector<Job> out;
+  while (s.step()) out.push_back(read_job(s));
+  return out;
+}
+
+bool Store::mark_running(std::int64_t id) {
+  auto c = conn();
+  Txn t(*c);
+  auto s = c->prepare(
+      "UPDATE jobs SET state = 'running', started_at = ?, finished_at = NULL, pid = NULL, "
+      "exit_status = NULL, signal = NULL, error = NULL, log_tail = NULL, cancel_requested = 0, "
+      "progress = 0, message = '', eta_s = NULL WHERE id = ? AND state = 'queued'");
+  s.bind(1, now()).bind(2, id);
+  s.run();
+  if (c->changes() != 1) return false;
+  auto a = c->prepare("SELECT attempt FROM jobs WHERE id = ?");
+  a.bind(1, id);
+  a.step();
+  insert_event(*c, id, "state", now(), {{"state", "running"}, {"attempt", a.i64(0)}});
+  t.commit();
+  return true;
+}
+
+void Store::set_pid(std::int64_t id, std::int64_t pid) {
+  auto c = conn();
+  auto s = c->prepare("UPDATE jobs SET pid = ? WHERE id = ?");
+  s.bind(1, pid).bind(2, id);
+  s.run();
+}
+
+bool Store::finish(std::int64_t id, std::initializer_list<State> from, const Finish& f) {
+  auto c = conn();
+  Txn t(*c);
+  const bool changed = apply_finish(*c, id, from, f);
+  t.commit();
+  return changed;
+}
+
+void Store::record_exit(std::int64_t id, const Finish& f) {
+  auto c = conn();
+  auto s = c->prepare(
+      "UPDATE jobs SET exit_status = COALESCE(exit_status, ?), signal = COALESCE(signal, ?), "
+      "log_tail = COALESCE(log_tail, ?) WHERE id = ?");
+  s.bind(1, f.exit_status).bind(2, f.signal).bind(3, f.log_tail).bind(4, id);
+  s.run();
+}
+
+CancelOutcome Store::request_cancel(std::int64_t id, State* state) {
+  auto c = conn();
+  Txn t(*c);
+  auto job = load_job(*c, id);
+  if (!job) return CancelOutcome::kNotFound;
+  *state = job->state;
+  if (job->state == State::kQueued) {
+    Finish f;
+    f.state = State::kCancelled;
+    apply_finish(*c, id, {State::kQueued}, f);
+    t.commit();
+    *state = State::kCancelled;
+    return CancelOutcome::kCancelledQueued;
+  }
+  if (job->state != State::kRunning) return CancelOutcome::kTerminal;
+  if (job->cancel_requested) return CancelOutcome::kAlreadyRequested;
+  auto s = c->prepare("UPDATE jobs SET cancel_requested = 1 WHERE id = ?");
+  s.bind(1, id);
+  s.run();
+  insert_event(*c, id, "state", now(), {{"state", "running"}, {"cancel_requested", true}});
+  t.commit();
+  return CancelOutcome::kRequested;
+}
+
+ResumeOutcome Store::resume(std::int64_t id, State* state) {
+  auto c = conn();
+  Txn t(*c);
+  auto job = load_job(*c, id);
+  if (!job) return ResumeOutcome::kNotFound;
+  *state = job->state;
+  if (job->state != State::kInterrupted && job->state != State::kFailed &&
+      job->state != State::kCancelled)
+    return ResumeOutcome::kNotResumable;
+  auto s = c->prepare(
+      "UPDATE jobs SET state = 'queued', queued_at = ?, attempt = attempt + 1, "
+      "resume_from = checkpoint, finished_at = NULL, pid = NULL, exit_status = NULL, "
+      "signal = NULL, error = NULL, log_tail = NULL, cancel_requested = 0 WHERE id = ?");
+  s.bind(1, now()).bind(2, id);
+  s.run();
+  insert_event(
+      *c, id, "state", now(),
+      {{"state", "queued"}, {"attempt", job->attempt + 1}, {"resume_from", opt(job->checkpoint)}});
+  t.commit();
+  *state = State::kQueued;
+  return ResumeOutcome::kQueued;
+}
+
+DeleteOutcome Store::delete_job(std::int64_t id, State* state) {
+  {
+    auto c = conn();
+    Txn t(*c);
+    auto job = load_job(*c, id);
+    if (!job) return DeleteOutcome::kNotFound;
+    *state = job->state;
+    if (!is_terminal(job->state)) return DeleteOutcome::kNotTerminal;
+    auto s = c->prepare("DELETE FROM jobs WHERE id = ?");
+    s.bind(1, id);
+    s.run();
+    t.commit();
+  }
+  std::error_code ec;
+  fs::remove_all(run_dir(id), ec);  // best effort: the rows are gone either way
+  return DeleteOutcome::kDeleted;
+}
+
+}  // namespace reorient::store

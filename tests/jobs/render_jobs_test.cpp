@@ -1,0 +1,162 @@
+// dataset.render and encoder.finetune end to end on tiny settings, and the dataset file format.
+#include "engine/jobs/render_jobs.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+
+#include "engine/core/error.h"
+#include "engine/core/fs.h"
+#include "engine/jobs/registry.h"
+#include "engine/learn/checkpoint.h"
+#include "engine/nn/encoder.h"
+
+namespace reorient {
+namespace {
+
+namespace fs = std::filesystem;
+
+class MemoryContext : public RunContext {
+ public:
+  explicit MemoryContext(fs::path dir) : dir_(std::move(dir)) { fs::create_directories(dir_); }
+  void metric(std::int64_t, std::string_view name, double value) override {
+    metrics.emplace_back(std::string(name), value);
+  }
+  void progress(double, std::string_view) override {}
+  void log(std::string_view) override {}
+  void snapshot(const Snapshot& s) override { snapshots.push_back(s); }
+  void artifact(const std::string& p) override { artifacts.push_back(p); }
+  void summary(const json& s) override { summary_json = s; }
+  bool should_stop() const override { return false; }
+  fs::path artifacts_dir() const override { return dir_; }
+  std::vector<std::pair<std::string, double>> metrics;
+  std::vector<Snapshot> snapshots;
+  std::vector<std::string> artifacts;
+  json summary_json;
+
+ private:
+  fs::path dir_;
+};
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("reorient_render_jobs_" + name + "_" +
+                                                  std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+TEST(RenderedDataset, RoundTripsAndRejectsBadFiles) {
+  RenderedDataset d;
+  d.objects = {"pear", "peach"};
+  d.num_points = 4;
+  Rng rng(1);
+  for (int i = 0; i < 3; ++i) {
+    RenderedSample s;
+    s.object = i % 2;
+    s.visible = static_cast<std::size_t>(i);
+    s.orientation = so3::random_uniform(rng);
+    s.position = {0.1f * i, 0, 0.5f};
+    s.cloud = PointCloud(4);
+    for (std::size_t k = 0; k < s.cloud.values().size(); ++k) s.cloud.values()[k] = 0.01f * k + i;
+    s.mask = {1, i > 1, 0, 0};
+    d.samples.push_back(s);
+  }
+  const fs::path dir = temp_dir("roundtrip");
+  fs::create_directories(dir);
+  write_rendered_dataset(dir / "d.bin", d);
+  const RenderedDataset r = read_rendered_dataset(dir / "d.bin");
+  ASSERT_EQ(r.samples.size(), 3u);
+  EXPECT_EQ(r.objects, d.objects);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(r.samples[i].object, d.samples[i].object);
+    EXPECT_EQ(r.samples[i].visible, d.samples[i].visible);
+    EXPECT_LT(so3::geodesic(r.samples[i].orientation, d.samples[i].orientation), 1e-12);
+    EXPECT_EQ(r.samples[i].cloud.values(), d.samples[i].cloud.values());
+    EXPECT_EQ(r.samples[i].mask, d.samples[i].mask);
+  }
+  std::string bytes = read_file(dir / "d.bin");
+  write_file_atomic(dir / "cut.bin", bytes.substr(0, bytes.size() - 3));
+  EXPECT_THROW(read_rendered_dataset(dir / "cut.bin"), RunError);
+  write_file_atomic(dir / "bad.bin", "XXXXXXXX" + bytes.substr(8));
+  EXPECT_THROW(read_rendered_dataset(dir / "bad.bin"), RunError);
+  EXPECT_THROW(read_rendered_dataset(dir / "missing.bin"), RunError);
+  fs::remove_all(dir);
+}
+
+TEST(RenderJobs, DatasetRenderThenFinetuneReportsCorrelationBeforeAndAfter) {
+  const fs::path dir = temp_dir("e2e");
+  DatasetRenderConfig dc;
+  dc.objects = {"rubiks_cube", "pear"};
+  dc.samples_per_object = 24;
+  dc.observation.num_points = 256;
+  dc.viewer.width = 160;
+  dc.viewer.height = 120;
+  MemoryContext render_ctx(dir / "render");
+  try {
+    run_dataset_render(dc, render_ctx);
+  } catch (const render::EglError& e) {
+    GTEST_SKIP() << "no EGL display: " << e.what();
+  }
+  ASSERT_EQ(render_ctx.snapshots.size(), 1u);
+  EXPECT_EQ(render_ctx.snapshots[0].kind, Snapshot::Kind::kFrame);
+  EXPECT_EQ(render_ctx.snapshots[0].mime, "image/jpeg");
+  const RenderedDataset data = read_rendered_dataset(dir / "render" / "rendered_clouds.bin");
+  ASSERT_EQ(data.samples.size(), 48u);
+  double visible = 0;
+  for (const auto& s : data.samples) {
+    visible += s.visible;
+    // Rendered points lie near the object at the rig target.
+    for (std::size_t i = 0; i < s.visible; ++i)
+      EXPECT_LT((s.cloud.xyz(i) - Eigen::Vector3f(0, 0, 0.5f)).norm(), 0.15f);
+  }
+  EXPECT_GT(visible / data.samples.size(), 100.0);
+  EXPECT_GT(render_ctx.summary_json["mean_visible_points"].get<double>(), 100.0);
+
+  // A tiny encoder "trained" elsewhere: a checkpoint in encoder.train's format.
+  torch::manual_seed(0);
+  nn::EncoderConfig arch;
+  arch.num_points = 128;
+  arch.stages = {{0.5, 0.3, 16, {6, 16, 32}}, {0.25, 0.8, 16, {35, 64, 64}}};
+  arch.head = {64, 32};
+  arch.embedding_dim = 32;
+  nn::PointNet2Encoder model(arch);
+  fs::create_directories(dir);
+  learn::save_checkpoint(dir / "encoder.pt", *model, nullptr,
+                         json{{"format", "reorient.encoder/1"}, {"encoder", config::to_json(arch)}});
+  EncoderFinetuneConfig fc;
+  fc.checkpoint = (dir / "encoder.pt").string();
+  fc.dataset = (dir / "render" / "rendered_clouds.bin").string();
+  fc.epochs = 3;
+  fc.pairs_per_epoch = 64;
+  fc.batch_pairs = 8;
+  fc.eval_pairs = 48;
+  fc.threads = 2;
+  MemoryContext ft_ctx(dir / "finetune");
+  run_encoder_finetune(fc, ft_ctx);
+  const double before = ft_ctx.summary_json["pearson_before"].get<double>();
+  const double after = ft_ctx.summary_json["pearson_after"].get<double>();
+  std::printf("held-out rendered pairs: pearson before %.3f after %.3f\n", before, after);
+  EXPECT_TRUE(std::isfinite(before));
+  EXPECT_TRUE(std::isfinite(after));
+  EXPECT_GT(after, before) << "fine-tuning on rendered pairs should help on held-out pairs";
+  EXPECT_EQ(ft_ctx.summary_json["steps"].get<int>(), 24);
+  const json meta = learn::read_checkpoint_meta(dir / "finetune" / "encoder.pt");
+  EXPECT_EQ(meta["format"], "reorient.encoder/1");
+  EXPECT_TRUE(meta.contains("encoder"));
+  fs::remove_all(dir);
+}
+
+TEST(RenderJobs, KindsAreRegisteredWithValidatedConfigs) {
+  const JobRegistry& r = builtin_registry();
+  ASSERT_NE(r.find("dataset.render"), nullptr);
+  ASSERT_NE(r.find("encoder.finetune"), nullptr);
+  EXPECT_THROW(r.validate(json{{"kind", "encoder.finetune"}, {"config", json::object()}}),
+               ConfigError);
+  EXPECT_THROW(r.validate(json{{"kind", "dataset.render"},
+                               {"config", {{"rig", {{"fov_y_deg", 200}}}}}}),
+               ConfigError);
+}
+
+}  // namespace
+}  // namespace reorient

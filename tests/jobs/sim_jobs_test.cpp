@@ -1,0 +1,145 @@
+#include "engine/jobs/sim_jobs.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+
+#include "engine/jobs/registry.h"
+#include "engine/jobs/sim_vec_env.h"
+
+namespace reorient {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// Keeps metrics and the summary in memory.
+class MemoryContext : public RunContext {
+ public:
+  MemoryContext() : dir_(fs::temp_directory_path() / "reorient_sim_jobs_test") {
+    fs::create_directories(dir_);
+  }
+  void metric(std::int64_t step, std::string_view name, double value) override {
+    metrics[std::string(name)].push_back({step, value});
+  }
+  void progress(double f, std::string_view) override { last_progress = f; }
+  void log(std::string_view) override {}
+  void snapshot(const Snapshot&) override {}
+  void artifact(const std::string&) override {}
+  void summary(const json& s) override { summary_json = s; }
+  bool should_stop() const override { return false; }
+  fs::path artifacts_dir() const override { return dir_; }
+
+  std::map<std::string, std::vector<std::pair<std::int64_t, double>>> metrics;
+  json summary_json;
+  double last_progress = 0;
+
+ private:
+  fs::path dir_;
+};
+
+SimRolloutConfig tiny() {
+  SimRolloutConfig c;
+  c.num_envs = 2;
+  c.steps = 40;
+  c.episode_length = 15;
+  c.log_every = 10;
+  c.seed = 5;
+  c.threads = 2;
+  return c;
+}
+
+TEST(SimRollout, StreamsBatchesAndWritesTheSummary) {
+  MemoryContext ctx;
+  run_sim_rollout(tiny(), ctx);
+  ASSERT_EQ(ctx.metrics["mean_reward"].size(), 4u);
+  EXPECT_EQ(ctx.metrics["mean_reward"].back().first, 40);
+  for (const auto& [step, v] : ctx.metrics["mean_reward"]) EXPECT_TRUE(std::isfinite(v));
+  for (const auto& [step, v] : ctx.metrics["env_steps_per_s"]) EXPECT_GT(v, 0);
+  ASSERT_EQ(ctx.metrics["drops"].size(), 4u);
+  ASSERT_FALSE(ctx.metrics["episode_length"].empty());  // time-outs at 15 and 30
+  for (const auto& [step, v] : ctx.metrics["episode_length"]) {
+    EXPECT_GE(v, 1);
+    EXPECT_LE(v, 15);
+  }
+  const json& s = ctx.summary_json;
+  EXPECT_EQ(s["env_steps"], 80);
+  EXPECT_EQ(s["steps"], 40);
+  EXPECT_FALSE(s["stopped"].get<bool>());
+  EXPECT_GE(s["episodes"].get<long>(), 4);  // 2 envs x 2 time-outs at least
+  EXPECT_LE(s["mean_episode_length"].get<double>(), 15.0);
+  EXPECT_EQ(s["faults"], 0);
+  EXPECT_GT(s["us_per_env_step"]["solver"].get<double>(), 0);
+  EXPECT_EQ(ctx.last_progress, 1.0);
+}
+
+TEST(SimRollout, SameSeedSameNumbersAndActionsMatter) {
+  MemoryContext a, b, zero, sine;
+  SimRolloutConfig c = tiny();
+  c.randomization = true;
+  run_sim_rollout(c, a);
+  c.threads = 1;
+  run_sim_rollout(c, b);
+  EXPECT_EQ(a.summary_json["mean_reward"], b.summary_json["mean_reward"]);
+  EXPECT_EQ(a.summary_json["mean_episode_return"], b.summary_json["mean_episode_return"]);
+  c.actions = "zero";
+  run_sim_rollout(c, zero);
+  c.actions = "sinusoid";
+  run_sim_rollout(c, sine);
+  EXPECT_NE(a.summary_json["mean_reward"], zero.summary_json["mean_reward"]);
+  EXPECT_NE(zero.summary_json["mean_reward"], sine.summary_json["mean_reward"]);
+  EXPECT_TRUE(std::isfinite(sine.summary_json["mean_reward"].get<double>()));
+}
+
+TEST(SimRollout, RegisteredWithFieldErrors) {
+  const JobRegistry& r = builtin_registry();
+  ASSERT_NE(r.find("sim.rollout"), nullptr);
+  const JobSpec s = r.validate(json::parse(R"({"kind":"sim.rollout","config":{"steps":3}})"));
+  EXPECT_EQ(s.config["actions"], "random");
+  EXPECT_EQ(s.config["num_envs"], 16);
+  auto field = [&](const char* spec) {
+    try {
+      r.validate(json::parse(spec));
+    } catch (const ConfigError& e) {
+      return e.field();
+    }
+    return std::string("<no error>");
+  };
+  EXPECT_EQ(field(R"({"kind":"sim.rollout","config":{"actions":"jump"}})"), "config.actions");
+  EXPECT_EQ(field(R"({"kind":"sim.rollout","config":{"object":"anvil"}})"), "config.object");
+  EXPECT_EQ(field(R"({"kind":"sim.rollout","config":{"num_envs":0}})"), "config.num_envs");
+  // Through the registry's run entry point.
+  MemoryContext ctx;
+  r.find("sim.rollout")->run(json::parse(R"({"num_envs":1,"steps":4,"log_every":2})"), ctx);
+  EXPECT_EQ(ctx.summary_json["env_steps"], 4);
+}
+
+TEST(SimVecEnv, SpecAndStepsThroughTheVecEnvInterface) {
+  EnvPoolConfig c;
+  c.num_envs = 3;
+  c.actor_layout = "proprio";
+  c.task.episode_length = 4;
+  SimVecEnv venv(c);
+  learn::VecEnv& env = venv;
+  const learn::VecEnvSpec spec = env.spec();
+  EXPECT_EQ(spec.num_envs, 3);
+  EXPECT_EQ(spec.num_actions, 20);
+  EXPECT_EQ(spec.actor_dim, 133);
+  EXPECT_EQ(spec.critic_dim, 190);
+  EXPECT_EQ(spec.actor_layout, "proprio");
+  EXPECT_EQ(spec.critic_layout, "critic");
+  const learn::VecStep r = env.reset();
+  EXPECT_EQ(r.actor_obs.sizes(), (std::vector<std::int64_t>{3, 133}));
+  learn::VecStep st;
+  for (int k = 0; k < 4; ++k) st = env.step(torch::zeros({3, 20}));
+  EXPECT_TRUE(st.truncated.all().item<bool>());
+  ASSERT_EQ(st.finished.size(), 3u);
+  for (const json& e : st.finished) {
+    EXPECT_EQ(e["length"], 4);
+    for (const char* key : {"return", "successes", "consecutive_successes", "dropped", "fault"})
+      EXPECT_TRUE(e.contains(key)) << key;
+  }
+}
+
+}  // namespace
+}  // namespace reorient

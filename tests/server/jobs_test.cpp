@@ -1,0 +1,223 @@
+// End-to-end tests of the job API on a real server: submit, SSE (with a forced reconnect),
+// results, idempotency, listing and deletion.
+#include <set>
+
+#include "engine/geometry/ply.h"
+#include "tests/server/server_fixture.h"
+
+namespace reorient::testing {
+namespace {
+
+json sample_spec(const fs::path& mesh, int points) {
+  return {{"kind", "assets.sample"},
+          {"config", {{"mesh_path", mesh.string()}, {"num_points", points}, {"seed", 4}}}};
+}
+
+TEST(ServerJobs, SubmitFollowEventsAcrossAReconnectAndFetchResults) {
+  const fs::path d = temp_dir("events");
+  ServerProcess server(d / "data");
+  auto c = server.client();
+  MeshGate gate(d / "cube.obj");
+  const auto id = submit(c, sample_spec(gate.path(), 3000));
+  ASSERT_GT(id, 0);
+  const std::string events_path = "/api/jobs/" + std::to_string(id) + "/events";
+
+  // First connection: read until the job is running (it then waits for its mesh), drop it.
+  auto first = read_events(server.port(), events_path, 2, 20);
+  ASSERT_EQ(first.size(), 2u);
+  EXPECT_EQ(first[0].type, "state");
+  EXPECT_EQ(json::parse(first[0].data)["state"], "queued");
+  EXPECT_EQ(json::parse(first[1].data)["state"], "running");
+
+  ASSERT_TRUE(gate.feed());
+  // Reconnect where we left off; the stream must end by itself once the job is over.
+  auto rest =
+      read_events(server.port(), events_path, 100000, 30, {{"Last-Event-ID", first.back().id}});
+  ASSERT_FALSE(rest.empty());
+  EXPECT_EQ(rest.back().type, "state");
+  EXPECT_EQ(json::parse(rest.back().data)["state"], "succeeded");
+
+  // The full replay equals the two halves: in order, nothing missing, nothing twice.
+  auto all = read_events(server.port(), events_path, 100000, 30);
+  ASSERT_EQ(all.size(), first.size() + rest.size());
+  std::vector<client::SseEvent> joined = first;
+  joined.insert(joined.end(), rest.begin(), rest.end());
+  std::set<std::string> types;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    EXPECT_EQ(all[i].id, joined[i].id);
+    EXPECT_EQ(all[i].type, joined[i].type);
+    EXPECT_EQ(all[i].data, joined[i].data);
+    if (i) {
+      EXPECT_LT(std::stoll(all[i - 1].id), std::stoll(all[i].id));
+    }
+    types.insert(all[i].type);
+  }
+  for (const char* t : {"state", "progress", "log", "artifact", "snapshot"})
+    EXPECT_TRUE(types.count(t)) << "no " << t << " event";
+
+  // ?last_event_id= resumes too, and ?types= filters.
+  const auto mid = all[all.size() / 2].id;
+  auto tail = read_events(server.port(), events_path + "?last_event_id=" + mid, 100000, 30);
+  ASSERT_FALSE(tail.empty());
+  EXPECT_EQ(std::stoll(tail.front().id), std::stoll(all[all.size() / 2 + 1].id));
+  auto states = read_events(server.port(), events_path + "?types=state", 100000, 30);
+  ASSERT_EQ(states.size(), 3u);  // queued, running, succeeded
+  for (const auto& e : states) EXPECT_EQ(e.type, "state");
+
+  // The job's record, its run directory and its artifacts.
+  const json job = get_json(c, "/api/jobs/" + std::to_string(id));
+  EXPECT_EQ(job["state"], "succeeded");
+  EXPECT_EQ(job["exit_status"], 0);
+  EXPECT_DOUBLE_EQ(job["progress"]["fraction"].get<double>(), 1.0);
+  EXPECT_EQ(job["summary"]["num_points"], 3000);
+  EXPECT_EQ(job["spec"]["config"]["num_points"], 3000);
+  const fs::path run = d / "data/runs" / std::to_string(id);
+  for (const char* f : {"spec.json", "metrics.csv", "summary.json", "log.txt"})
+    EXPECT_TRUE(fs::exists(run / f)) << f;
+  EXPECT_EQ(json::parse(read_file(run / "summary.json"))["status"], "succeeded");
+
+  const json arts = get_json(c, "/api/jobs/" + std::to_string(id) + "/artifacts");
+  std::set<std::string> names;
+  for (const auto& a : arts["artifacts"]) names.insert(a["path"].get<std::string>());
+  EXPECT_TRUE(names.count("cloud.ply"));
+  EXPECT_TRUE(names.count("preview.png"));
+  auto ply = c.Get(("/api/jobs/" + std::to_string(id) + "/artifacts/cloud.ply").c_str());
+  ASSERT_TRUE(ply);
+  ASSERT_EQ(ply->status, 200);
+  EXPECT_EQ(ply->get_header_value("Content-Type"), "application/x-ply");
+  write_file_atomic(d / "fetched.ply", ply->body);
+  EXPECT_EQ(read_ply(d / "fetched.ply").size(), 3000u);
+  auto frame = c.Get(("/api/jobs/" + std::to_string(id) + "/frames/latest").c_str());
+  ASSERT_TRUE(frame);
+  ASSERT_EQ(frame->status, 200);
+  EXPECT_EQ(frame->get_header_value("Content-Type"), "image/png");
+  EXPECT_EQ(frame->body.substr(1, 3), "PNG");
+  auto log = c.Get(("/api/jobs/" + std::to_string(id) + "/log").c_str());
+  ASSERT_TRUE(log);
+  EXPECT_NE(log->body.find("faces"), std::string::npos) << log->body;
+  fs::remove_all(d);
+}
+
+TEST(ServerJobs, IdleEventStreamsGetHeartbeats) {
+  const fs::path d = temp_dir("heartbeat");
+  ServerProcess server(d / "data", {"--heartbeat", "0.3"});
+  auto c = server.client();
+  MeshGate gate(d / "cube.obj");
+  const auto id = submit(c, sample_spec(gate.path(), 100));
+  ASSERT_TRUE(wait_state(c, id, "running"));
+  httplib::Client raw("127.0.0.1", server.port());
+  std::string text;
+  const auto end = Clock::now() + std::chrono::milliseconds(1500);
+  raw.Get(("/api/jobs/" + std::to_string(id) + "/events").c_str(),
+          [&](const char* data, std::size_t n) {
+            text.append(data, n);
+            return Clock::now() < end;
+          });
+  std::size_t beats = 0;
+  for (auto p = text.find(": keep-alive\n\n"); p != std::string::npos;
+       p = text.find(": keep-alive\n\n", p + 1))
+    ++beats;
+  EXPECT_GE(beats, 2u) << text;
+  EXPECT_EQ(text.rfind("retry: ", 0), 0u) << text;
+  ASSERT_TRUE(gate.feed());
+  ASSERT_TRUE(wait_state(c, id, "succeeded"));
+  fs::remove_all(d);
+}
+
+TEST(ServerJobs, IdempotencyKeyReturnsTheSameJobOrRefusesAnotherBody) {
+  const fs::path d = temp_dir("idem");
+  ServerProcess server(d / "data");
+  auto c = server.client();
+  const std::string body = R"({"kind":"assets.sample","config":{"num_points":300,"seed":1}})";
+  const std::string same =
+      R"({ "config": {"seed": 1, "num_points": 300}, "kind": "assets.sample" })";
+  auto a = c.Post("/api/jobs", {{"Idempotency-Key", "k-1"}}, body, "application/json");
+  ASSERT_TRUE(a);
+  ASSERT_EQ(a->status, 201) << a->body;
+  const auto id = json::parse(a->body)["id"];
+  auto b = c.Post("/api/jobs", {{"Idempotency-Key", "k-1"}}, same, "application/json");
+  ASSERT_TRUE(b);
+  EXPECT_EQ(b->status, 200) << b->body;
+  EXPECT_EQ(json::parse(b->body)["id"], id);
+  auto other =
+      c.Post("/api/jobs", {{"Idempotency-Key", "k-1"}},
+             R"({"kind":"assets.sample","config":{"num_points":301}})", "application/json");
+  ASSERT_TRUE(other);
+  EXPECT_EQ(other->status, 422);
+  EXPECT_EQ(other->get_header_value("Content-Type"), "application/problem+json");
+  EXPECT_EQ(json::parse(other->body)["field"], "Idempotency-Key");
+  auto fresh = c.Post("/api/jobs", {{"Idempotency-Key", "k-2"}}, body, "application/json");
+  ASSERT_TRUE(fresh);
+  EXPECT_EQ(fresh->status, 201);
+  EXPECT_NE(json::parse(fresh->body)["id"], id);
+  const json list = get_json(c, "/api/jobs");
+  EXPECT_EQ(list["total"], 2);
+  fs::remove_all(d);
+}
+
+TEST(ServerJobs, ListFiltersPagesAndDeletesOnlyFinishedJobs) {
+  const fs::path d = temp_dir("list");
+  ServerProcess server(d / "data", {"--max-jobs", "2"});
+  auto c = server.client();
+  std::vector<std::int64_t> ids;
+  for (int i = 0; i < 3; ++i)
+    ids.push_back(submit(c, {{"kind", "assets.sample"}, {"config", {{"num_points", 200 + i}}}}));
+  for (auto id : ids) ASSERT_TRUE(wait_state(c, id, "succeeded")) << id;
+  MeshGate gate(d / "cube.obj");
+  const auto waiting = submit(c, sample_spec(gate.path(), 100));
+  ASSERT_TRUE(wait_state(c, waiting, "running"));
+
+  json page = get_json(c, "/api/jobs?limit=2");
+  EXPECT_EQ(page["total"], 4);
+  ASSERT_EQ(page["jobs"].size(), 2u);
+  EXPECT_EQ(page["jobs"][0]["id"], waiting);  // newest first
+  page = get_json(c, "/api/jobs?limit=2&offset=2");
+  ASSERT_EQ(page["jobs"].size(), 2u);
+  EXPECT_EQ(page["jobs"][1]["id"], ids[0]);
+  page = get_json(c, "/api/jobs?state=succeeded");
+  EXPECT_EQ(page["total"], 3);
+  page = get_json(c, "/api/jobs?state=running&kind=assets.sample");
+  EXPECT_EQ(page["total"], 1);
+  page = get_json(c, "/api/jobs?kind=encoder.nothing");
+  EXPECT_EQ(page["total"], 0);
+
+  const std::string running_url = "/api/jobs/" + std::to_string(waiting);
+  auto del = c.Delete(running_url.c_str());
+  ASSERT_TRUE(del);
+  EXPECT_EQ(del->status, 409);
+  EXPECT_EQ(del->get_header_value("Content-Type"), "application/problem+json");
+  ASSERT_TRUE(gate.feed());
+  ASSERT_TRUE(wait_state(c, waiting, "succeeded"));
+  del = c.Delete(running_url.c_str());
+  ASSERT_TRUE(del);
+  EXPECT_EQ(del->status, 200) << del->body;
+  auto gone = c.Get(running_url.c_str());
+  ASSERT_TRUE(gone);
+  EXPECT_EQ(gone->status, 404);
+  EXPECT_FALSE(fs::exists(d / "data/runs" / std::to_string(waiting)));
+  EXPECT_EQ(get_json(c, "/api/jobs")["total"], 3);
+  fs::remove_all(d);
+}
+
+TEST(ServerJobs, AFailingJobKeepsItsErrorExitStatusAndLogTail) {
+  const fs::path d = temp_dir("fail");
+  ServerProcess server(d / "data");
+  auto c = server.client();
+  MeshGate gate(d / "broken.obj");
+  const auto id = submit(c, sample_spec(gate.path(), 100));
+  ASSERT_TRUE(wait_state(c, id, "running"));
+  ASSERT_TRUE(gate.feed("v 0 0 0\nf 1 2 3\n"));  // a face naming missing vertices
+  ASSERT_TRUE(wait_state(c, id, "failed"));
+  const json job = get_json(c, "/api/jobs/" + std::to_string(id));
+  EXPECT_EQ(job["exit_status"], 1);
+  ASSERT_TRUE(job["error"].is_string());
+  ASSERT_TRUE(job["log_tail"].is_string());
+  EXPECT_NE(job["log_tail"].get<std::string>().find("job failed"), std::string::npos)
+      << job["log_tail"];
+  EXPECT_EQ(json::parse(read_file(d / "data/runs" / std::to_string(id) / "summary.json"))["status"],
+            "failed");
+  fs::remove_all(d);
+}
+
+}  // namespace
+}  // namespace reorient::testing

@@ -1,0 +1,205 @@
+// Job lifecycle on a real server: cancel (cooperative and after the grace period), the FIFO
+// queue, a server killed mid-job (re-attach, or interrupted + resume).
+#include "tests/server/server_fixture.h"
+
+namespace reorient::testing {
+namespace {
+
+json gated_spec(const MeshGate& gate, int points = 500) {
+  return {{"kind", "assets.sample"},
+          {"config", {{"mesh_path", gate.path().string()}, {"num_points", points}}}};
+}
+
+pid_t job_pid(httplib::Client& c, std::int64_t id) {
+  pid_t pid = -1;
+  wait_until(
+      [&] {
+        const json j = get_json(c, "/api/jobs/" + std::to_string(id));
+        if (j.is_object() && j["pid"].is_number()) pid = j["pid"].get<pid_t>();
+        return pid > 0;
+      },
+      20);
+  return pid;
+}
+
+std::vector<std::string> event_ids(int port, std::int64_t id, double timeout_s) {
+  std::vector<std::string> ids;
+  for (const auto& e :
+       read_events(port, "/api/jobs/" + std::to_string(id) + "/events", 100000, timeout_s))
+    ids.push_back(e.id);
+  return ids;
+}
+
+TEST(ServerLifecycle, CancelOfAStuckJobKillsItAfterTheGracePeriod) {
+  const fs::path d = temp_dir("cancel_kill");
+  ServerProcess server(d / "data", {"--grace", "1"});
+  auto c = server.client();
+  MeshGate gate(d / "never.obj");  // never fed: the job cannot react to SIGTERM
+  const auto id = submit(c, gated_spec(gate));
+  ASSERT_TRUE(wait_state(c, id, "running"));
+  const pid_t pid = job_pid(c, id);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return read_file(d / "data/runs" / std::to_string(id) / "log.txt").find("attempt 0") !=
+               std::string::npos;
+      },
+      20));
+  const auto t0 = Clock::now();
+  auto r = c.Post(("/api/jobs/" + std::to_string(id) + "/cancel").c_str());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 202) << r->body;
+  EXPECT_EQ(json::parse(r->body)["cancel_requested"], true);
+  ASSERT_TRUE(wait_state(c, id, "cancelled", 10));
+  const double took = std::chrono::duration<double>(Clock::now() - t0).count();
+  EXPECT_GE(took, 0.9);
+  EXPECT_LT(took, 5.0);
+  EXPECT_FALSE(pid_alive(pid));
+  const json job = get_json(c, "/api/jobs/" + std::to_string(id));
+  EXPECT_EQ(job["signal"], SIGKILL);
+  EXPECT_NE(job["error"].get<std::string>().find("grace"), std::string::npos);
+  // Cancelling again is a conflict; the job can be resumed.
+  r = c.Post(("/api/jobs/" + std::to_string(id) + "/cancel").c_str());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 409);
+  fs::remove_all(d);
+}
+
+TEST(ServerLifecycle, CancelledJobStopsCooperativelyBeforeTheGracePeriod) {
+  const fs::path d = temp_dir("cancel_coop");
+  ServerProcess server(d / "data", {"--grace", "30"});
+  auto c = server.client();
+  MeshGate gate(d / "cube.obj");
+  const auto id = submit(c, gated_spec(gate));
+  ASSERT_TRUE(wait_state(c, id, "running"));
+  const pid_t pid = job_pid(c, id);
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return read_file(d / "data/runs" / std::to_string(id) / "log.txt").find("attempt 0") !=
+               std::string::npos;
+      },
+      20));
+  const auto t0 = Clock::now();
+  auto r = c.Post(("/api/jobs/" + std::to_string(id) + "/cancel").c_str());
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 202);
+  // The job notices the request (SIGTERM) once its blocking read returns.
+  ASSERT_TRUE(wait_until(
+      [&] { return get_json(c, "/api/jobs/" + std::to_string(id))["cancel_requested"] == true; },
+      5));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_TRUE(gate.feed());
+  ASSERT_TRUE(wait_state(c, id, "cancelled", 20));
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 20.0);
+  const json job = get_json(c, "/api/jobs/" + std::to_string(id));
+  EXPECT_EQ(job["exit_status"], 1);
+  EXPECT_TRUE(job["signal"].is_null());
+  EXPECT_TRUE(wait_until([&] { return !pid_alive(pid); }, 5));
+  EXPECT_FALSE(fs::exists(d / "data/runs" / std::to_string(id) / "artifacts/cloud.ply"));
+  fs::remove_all(d);
+}
+
+TEST(ServerLifecycle, QueueRunsJobsFirstInFirstOutAndCancelsQueuedJobsAtOnce) {
+  const fs::path d = temp_dir("queue");
+  ServerProcess server(d / "data", {"--max-jobs", "1"});
+  auto c = server.client();
+  MeshGate gate(d / "cube.obj");
+  const auto blocker = submit(c, gated_spec(gate));
+  ASSERT_TRUE(wait_state(c, blocker, "running"));
+  std::vector<std::int64_t> queued;
+  for (int i = 0; i < 3; ++i)
+    queued.push_back(submit(c, {{"kind", "assets.sample"}, {"config", {{"num_points", 100}}}}));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  for (auto id : queued) EXPECT_EQ(job_state(c, id), "queued");
+  auto r = c.Post(("/api/jobs/" + std::to_string(queued[1]) + "/cancel").c_str());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(job_state(c, queued[1]), "cancelled");
+  ASSERT_TRUE(gate.feed());
+  ASSERT_TRUE(wait_state(c, queued[2], "succeeded"));
+  EXPECT_EQ(job_state(c, queued[0]), "succeeded");
+  const json a = get_json(c, "/api/jobs/" + std::to_string(queued[0]));
+  const json b = get_json(c, "/api/jobs/" + std::to_string(queued[2]));
+  EXPECT_LE(a["finished_at"].get<double>(), b["started_at"].get<double>());  // one at a time
+  EXPECT_TRUE(get_json(c, "/api/jobs/" + std::to_string(queued[1]))["started_at"].is_null());
+  fs::remove_all(d);
+}
+
+TEST(ServerLifecycle, AJobSurvivesAServerCrashAndIsReattached) {
+  const fs::path d = temp_dir("reattach");
+  auto server = std::make_unique<ServerProcess>(d / "data");
+  auto c = server->client();
+  MeshGate gate(d / "cube.obj");
+  const auto id = submit(c, gated_spec(gate, 800));
+  ASSERT_TRUE(wait_state(c, id, "running"));
+  const pid_t pid = job_pid(c, id);
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return read_file(d / "data/runs" / std::to_string(id) / "log.txt").find("attempt 0") !=
+               std::string::npos;
+      },
+      20));
+  const auto before = event_ids(server->port(), id, 1.5);
+  ASSERT_GE(before.size(), 2u);
+
+  server->kill9();
+  ASSERT_TRUE(pid_alive(pid)) << "the job must outlive the server";
+  server->start();
+  auto c2 = server->client();
+  EXPECT_EQ(job_state(c2, id), "running");
+  EXPECT_EQ(get_json(c2, "/api/health")["scheduler"]["reattached"], 1);
+
+  ASSERT_TRUE(gate.feed());
+  ASSERT_TRUE(wait_state(c2, id, "succeeded"));
+  EXPECT_TRUE(wait_until([&] { return !pid_alive(pid); }, 5));
+  const json job = get_json(c2, "/api/jobs/" + std::to_string(id));
+  EXPECT_EQ(job["exit_status"], 0);  // recorded by the job process itself
+  const auto after = event_ids(server->port(), id, 10);
+  ASSERT_GT(after.size(), before.size());
+  for (std::size_t i = 0; i < before.size(); ++i) EXPECT_EQ(after[i], before[i]);
+  // Every metric row of the run directory is in the store and vice versa.
+  const std::string csv = read_file(d / "data/runs" / std::to_string(id) / "metrics.csv");
+  const auto csv_rows = std::count(csv.begin(), csv.end(), '\n') - 1;
+  const json m = get_json(c2, "/api/jobs/" + std::to_string(id) + "/metrics");
+  EXPECT_EQ(static_cast<long>(m["metrics"].size()), static_cast<long>(csv_rows));
+  fs::remove_all(d);
+}
+
+TEST(ServerLifecycle, AJobThatDiedWithTheServerIsInterruptedAndResumable) {
+  const fs::path d = temp_dir("interrupt");
+  auto server = std::make_unique<ServerProcess>(d / "data");
+  auto c = server->client();
+  MeshGate gate(d / "cube.obj");
+  const auto id = submit(c, gated_spec(gate, 700));
+  ASSERT_TRUE(wait_state(c, id, "running"));
+  const pid_t pid = job_pid(c, id);
+  const auto before = event_ids(server->port(), id, 1.0);
+  server->kill9();
+  ::kill(pid, SIGKILL);
+  ASSERT_TRUE(wait_until([&] { return !pid_alive(pid); }, 5));
+
+  server->start();
+  auto c2 = server->client();
+  const json job = get_json(c2, "/api/jobs/" + std::to_string(id));
+  EXPECT_EQ(job["state"], "interrupted");
+  EXPECT_NE(job["error"].get<std::string>().find("resume"), std::string::npos);
+  const auto after = event_ids(server->port(), id, 10);
+  ASSERT_EQ(after.size(), before.size() + 1);  // + the interrupted state
+  for (std::size_t i = 0; i < before.size(); ++i) EXPECT_EQ(after[i], before[i]);
+
+  gate.make_regular();
+  auto r = c2.Post(("/api/jobs/" + std::to_string(id) + "/resume").c_str());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 202) << r->body;
+  ASSERT_TRUE(wait_state(c2, id, "succeeded"));
+  const json done = get_json(c2, "/api/jobs/" + std::to_string(id));
+  EXPECT_EQ(done["attempt"], 1);
+  EXPECT_EQ(done["summary"]["num_points"], 700);
+  r = c2.Post(("/api/jobs/" + std::to_string(id) + "/resume").c_str());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 409);  // a succeeded job is not resumable
+  fs::remove_all(d);
+}
+
+}  // namespace
+}  // namespace reorient::testing

@@ -1,0 +1,205 @@
+// The store, the job writer, request checks and the SSE parser, without a server.
+#include "server/store.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "engine/core/fs.h"
+#include "engine/jobs/registry.h"
+#include "server/client.h"
+#include "server/job_writer.h"
+#include "server/problem.h"
+#include "server/request_guard.h"
+
+namespace reorient {
+namespace {
+
+namespace fs = std::filesystem;
+using store::State;
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d =
+      fs::temp_directory_path() / ("reorient_store_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+JobSpec sample_spec(int points) {
+  return builtin_registry().validate(
+      {{"kind", "assets.sample"}, {"config", {{"num_points", points}}}});
+}
+
+TEST(Store, JobStateMachineAndIdempotency) {
+  const fs::path d = fresh_dir("states");
+  store::Store s(d);
+  const auto a = s.create_job(sample_spec(10), std::string("key"), "h1");
+  EXPECT_TRUE(a.created);
+  EXPECT_EQ(s.create_job(sample_spec(10), std::string("key"), "h1").id, a.id);
+  EXPECT_FALSE(s.create_job(sample_spec(10), std::string("key"), "h1").created);
+  EXPECT_THROW(s.create_job(sample_spec(11), std::string("key"), "h2"), store::IdempotencyConflict);
+  const auto b = s.create_job(sample_spec(12), std::nullopt, "");
+  EXPECT_EQ(s.queued_jobs(10), (std::vector<std::int64_t>{a.id, b.id}));
+
+  State st;
+  EXPECT_EQ(s.request_cancel(b.id, &st), store::CancelOutcome::kCancelledQueued);
+  EXPECT_EQ(s.job(b.id)->state, State::kCancelled);
+  EXPECT_FALSE(s.mark_running(b.id));
+  EXPECT_TRUE(s.mark_running(a.id));
+  EXPECT_EQ(s.request_cancel(a.id, &st), store::CancelOutcome::kRequested);
+  EXPECT_EQ(s.request_cancel(a.id, &st), store::CancelOutcome::kAlreadyRequested);
+  EXPECT_EQ(s.delete_job(a.id, &st), store::DeleteOutcome::kNotTerminal);
+  EXPECT_EQ(s.resume(a.id, &st), store::ResumeOutcome::kNotResumable);
+  store::Finish f;
+  f.state = State::kInterrupted;
+  f.error = "gone";
+  EXPECT_TRUE(s.finish(a.id, {State::kRunning}, f));
+  EXPECT_FALSE(s.finish(a.id, {State::kRunning}, f)) << "a finished job does not finish twice";
+  EXPECT_EQ(s.resume(a.id, &st), store::ResumeOutcome::kQueued);
+  const auto job = s.job(a.id);
+  EXPECT_EQ(job->state, State::kQueued);
+  EXPECT_EQ(job->attempt, 1);
+  EXPECT_FALSE(job->error);
+  EXPECT_EQ(s.request_cancel(a.id, &st), store::CancelOutcome::kCancelledQueued);
+  EXPECT_EQ(s.delete_job(a.id, &st), store::DeleteOutcome::kDeleted);
+  EXPECT_FALSE(s.job(a.id));
+  EXPECT_EQ(s.delete_job(a.id, &st), store::DeleteOutcome::kNotFound);
+
+  // Every transition left a state event, in order.
+  std::vector<std::string> states;
+  for (const auto& e : s.events_after(b.id, 0, 100)) states.push_back(e.data["state"]);
+  EXPECT_EQ(states, (std::vector<std::string>{"queued", "cancelled"}));
+  fs::remove_all(d);
+}
+
+TEST(Store, JobWriterCommitsThousandsOfMetricsPerSecondInBatches) {
+  const fs::path d = fresh_dir("writer");
+  store::Store s(d);
+  const auto id = s.create_job(sample_spec(10), std::nullopt, "").id;
+  ASSERT_TRUE(s.mark_running(id));
+  constexpr int kRows = 30000;
+  const auto t0 = std::chrono::steady_clock::now();
+  {
+    store::JobWriter w(s, id);
+    for (int i = 0; i < kRows; ++i) w.metric(i / 3, i % 3 ? "loss" : "lr", i * 0.5);
+    w.progress(0.5, "half", 3.0);
+    w.log("a line");
+    // Committed while the job goes on: a reader sees rows before the job ends.
+    EXPECT_TRUE([&] {
+      for (int i = 0; i < 100; ++i) {
+        if (!s.metrics(id, {}).empty()) return true;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+      return false;
+    }());
+    store::Finish f;
+    f.state = State::kSucceeded;
+    f.exit_status = 0;
+    EXPECT_TRUE(w.finish(f));
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(secs, 10.0) << kRows << " metrics took " << secs << " s";
+  store::MetricQuery q;
+  q.limit = kRows + 10;
+  const auto rows = s.metrics(id, q);
+  ASSERT_EQ(rows.size(), static_cast<std::size_t>(kRows));
+  for (int i = 0; i < kRows; ++i) {
+    ASSERT_EQ(rows[i].step, i / 3);
+    ASSERT_DOUBLE_EQ(rows[i].value, i * 0.5);
+  }
+  const auto series = s.series(id);
+  ASSERT_EQ(series.size(), 2u);
+  EXPECT_EQ(series[0].name, "loss");
+  EXPECT_EQ(series[0].count, kRows * 2 / 3);
+  EXPECT_EQ(series[1].count, kRows / 3);
+  const auto job = s.job(id);
+  EXPECT_EQ(job->state, State::kSucceeded);
+  EXPECT_DOUBLE_EQ(job->progress.fraction, 1.0);
+  // The state event is the last one: a tailing reader that sees it has seen everything.
+  const auto events = s.events_after(id, 0, kRows + 100);
+  EXPECT_EQ(events.back().type, "state");
+  EXPECT_EQ(events.back().data["state"], "succeeded");
+  fs::remove_all(d);
+}
+
+TEST(RequestGuard, BoundsJsonDepthAndWidth) {
+  EXPECT_EQ(api::parse_json_body(R"({"a": [1, {"b": "]]]"}]})")["a"][1]["b"], "]]]");
+  std::string ok(64, '['), deep(65, '[');
+  ok += std::string(64, ']');
+  deep += std::string(65, ']');
+  EXPECT_NO_THROW(api::parse_json_body(ok));
+  EXPECT_THROW(api::parse_json_body(deep), api::ApiError);
+  EXPECT_THROW(api::parse_json_body(std::string(100000, '[')), api::ApiError);
+  // Brackets inside strings do not count; escaped quotes do not end a string.
+  EXPECT_NO_THROW(api::parse_json_body("{\"s\": \"" + std::string(500, '[') + "\\\"\"}"));
+  std::string wide = "{";
+  for (int i = 0; i < 1001; ++i) wide += (i ? ",\"k" : "\"k") + std::to_string(i) + "\":0";
+  EXPECT_THROW(api::parse_json_body(wide + "}"), api::ApiError);
+  try {
+    api::parse_json_body("{\"a\": ");
+    FAIL();
+  } catch (const api::ApiError& e) {
+    EXPECT_EQ(e.status(), 400);
+  }
+  EXPECT_THROW(api::parse_json_body(" \n "), api::ApiError);
+  EXPECT_EQ(api::canonical_hash(json::parse(R"({"a":1,"b":[2]})")),
+            api::canonical_hash(json::parse(R"({ "b": [2], "a": 1 })")));
+  EXPECT_NE(api::canonical_hash(json::parse(R"({"a":1})")),
+            api::canonical_hash(json::parse(R"({"a":2})")));
+}
+
+TEST(RequestGuard, ResolvesPathsOnlyInsideTheBase) {
+  const fs::path d = fresh_dir("paths");
+  fs::create_directories(d / "base/sub");
+  fs::create_directories(d / "base2");
+  write_file_atomic(d / "base/sub/f.txt", "x");
+  write_file_atomic(d / "secret.txt", "s");
+  fs::create_symlink(d / "secret.txt", d / "base/link.txt");
+  fs::create_symlink(d / "base/sub/f.txt", d / "base/inner.txt");
+  EXPECT_TRUE(api::resolve_inside(d / "base", "sub/f.txt"));
+  EXPECT_TRUE(api::resolve_inside(d / "base", "inner.txt")) << "a link that stays inside is fine";
+  EXPECT_TRUE(api::resolve_inside(d / "base", "not/yet/there.png"));
+  for (const char* bad : {"../secret.txt", "sub/../../secret.txt", "/etc/passwd", "", ".",
+                          "sub//f.txt", "sub/./f.txt", "link.txt", "..", "a\\b"})
+    EXPECT_FALSE(api::resolve_inside(d / "base", bad)) << bad;
+  EXPECT_FALSE(api::resolve_inside(d / "base", "../base2/x")) << "sibling with a common prefix";
+  EXPECT_FALSE(api::resolve_inside(d / "base", std::string("a\0b", 3)));
+  fs::remove_all(d);
+}
+
+TEST(RequestGuard, ParsesIdsAndIntegerParameters) {
+  EXPECT_EQ(api::parse_id("42", "id"), 42);
+  for (const char* bad : {"", "0", "-1", "01", "1e3", "abc", "12 ", "99999999999999999999"})
+    EXPECT_THROW(api::parse_id(bad, "id"), api::ApiError) << bad;
+  EXPECT_EQ(api::parse_int_param("-5", "x", -10, 10), -5);
+  EXPECT_THROW(api::parse_int_param("11", "x", -10, 10), api::ApiError);
+  EXPECT_THROW(api::parse_int_param("9999999999999999999999", "x", 0, 10), api::ApiError);
+  EXPECT_THROW(api::parse_int_param("-", "x", -10, 10), api::ApiError);
+}
+
+TEST(SseParser, FollowsTheEventStreamFormat) {
+  std::vector<client::SseEvent> got;
+  client::SseParser p([&](const client::SseEvent& e) {
+    got.push_back(e);
+    return true;
+  });
+  const std::string stream =
+      "retry: 2000\n\n: comment\n\nid: 7\nevent: metric\ndata: {\"a\":1}\n\n"
+      "id: 8\r\ndata: line one\r\ndata: line two\r\n\r\nevent: state\ndata:x\n\n";
+  // Fed in three-byte pieces: events split across chunks come out whole.
+  for (std::size_t i = 0; i < stream.size(); i += 3)
+    ASSERT_TRUE(p.feed(stream.data() + i, std::min<std::size_t>(3, stream.size() - i)));
+  ASSERT_EQ(got.size(), 3u);
+  EXPECT_EQ(got[0].id, "7");
+  EXPECT_EQ(got[0].type, "metric");
+  EXPECT_EQ(got[0].data, "{\"a\":1}");
+  EXPECT_EQ(got[1].type, "message");
+  EXPECT_EQ(got[1].data, "line one\nline two");
+  EXPECT_EQ(got[2].data, "x");
+  EXPECT_EQ(p.last_id(), "8");
+}
+
+}  // namespace
+}  // namespace reorient
