@@ -176,7 +176,8 @@ TEST(Randomization, ObservationNoiseOnlyOnTheActor) {
   env.observe(task, teacher, noisy.data(), true);
   env.observe(task, teacher, again.data(), false);
   double sq = 0;
-  for (int i = 0; i < teacher.size(); ++i) sq += double(noisy[i] - clean[i]) * (noisy[i] - clean[i]);
+  for (int i = 0; i < teacher.size(); ++i)
+    sq += double(noisy[i] - clean[i]) * (noisy[i] - clean[i]);
   EXPECT_NEAR(std::sqrt(sq / teacher.size()), 0.01, 0.003);
   EXPECT_EQ(clean, again);  // noise-free reads are untouched by the noisy one
 
