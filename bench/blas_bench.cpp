@@ -1,6 +1,7 @@
 #include <torch/torch.h>
 
 #include <sstream>
+#include <thread>
 
 #include "bench/benchmarks.h"
 
@@ -20,7 +21,7 @@ int bench_blas(const std::vector<std::string>& args) {
     }
   }
   torch::NoGradGuard no_grad;
-  const int max_threads = at::get_num_threads();
+  const int max_threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   for (int threads = 1; threads <= max_threads; threads *= 2) {
     at::set_num_threads(threads);
     for (int n : sizes) {

@@ -13,6 +13,7 @@
 #include "engine/core/fs.h"
 #include "engine/nn/encoder.h"
 #include "engine/nn/metric_loss.h"
+#include "engine/nn/threads.h"
 
 namespace reorient::bench {
 namespace {
@@ -70,7 +71,8 @@ double time_pytorch(const std::filesystem::path& arch, int batch, bool train, do
            "glibc.malloc.top_pad=67108864 ";
   cmd += "/usr/bin/python3 " + std::string(REORIENT_SOURCE_DIR) + "/bench/encoder_baseline.py bench --arch " +
          arch.string() + " --mode " + (train ? "train" : "infer") + " --batch " + std::to_string(batch) +
-         " --seconds " + std::to_string(seconds) + " 2>/dev/null";
+         " --seconds " + std::to_string(seconds) + " --threads " +
+         std::to_string(at::get_num_threads()) + " 2>/dev/null";
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return -1;
   std::string out;
@@ -117,6 +119,7 @@ int bench_encoder(const std::vector<std::string>& args) {
     }
   }
   const bool tuned = std::getenv("REORIENT_STOCK_MALLOC") == nullptr;
+  const int threads = nn::set_torch_threads(0);
   const double peak = sgemm_gflops();
   emit("encoder", json{{"measure", "sgemm"}, {"n", 1024}, {"threads", at::get_num_threads()}, {"gflops", peak}});
   const auto dir = std::filesystem::temp_directory_path() / ("reorient_bench_" + std::to_string(::getpid()));
@@ -133,7 +136,7 @@ int bench_encoder(const std::vector<std::string>& args) {
         const double s = time_cpp(cfg, batch, train, seconds);
         // Training costs about 3x the forward FLOPs (forward + backward wrt inputs and weights).
         const double gflops = (train ? 3.0 : 1.0) * flop_fwd * batch / s / 1e9;
-        json m = {{"preset", preset}, {"mode", mode}, {"batch", batch},
+        json m = {{"preset", preset}, {"mode", mode}, {"batch", batch}, {"threads", threads},
                   {"allocator", tuned ? "tuned" : "stock"},
                   {"cpp_clouds_per_s", batch / s}, {"cpp_gflops", gflops},
                   {"fraction_of_sgemm", gflops / peak}};

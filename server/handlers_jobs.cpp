@@ -5,6 +5,8 @@
 #include <fstream>
 #include <map>
 #include <set>
+#include <sstream>
+#include <vector>
 
 #include "engine/jobs/registry.h"
 #include "server/app.h"
@@ -35,8 +37,23 @@ std::optional<std::string> idempotency_key(const httplib::Request& req) {
 
 }  // namespace
 
+// The names of the URL's query parameters (a form-encoded body also lands in req.params, but
+// only the query string is checked).
+std::vector<std::string> query_names(const httplib::Request& req) {
+  std::vector<std::string> names;
+  const auto q = req.target.find('?');
+  if (q == std::string::npos) return names;
+  std::stringstream ss(req.target.substr(q + 1));
+  std::string pair;
+  while (std::getline(ss, pair, '&')) {
+    if (pair.empty()) continue;
+    names.push_back(httplib::detail::decode_url(pair.substr(0, pair.find('=')), true));
+  }
+  return names;
+}
+
 void only_params(const httplib::Request& req, std::initializer_list<const char*> known) {
-  for (const auto& [name, value] : req.params) {
+  for (const auto& name : query_names(req)) {
     if (name == "access_token") continue;
     bool ok = false;
     for (const char* k : known) ok |= name == k;
@@ -108,13 +125,13 @@ void list_jobs(App& app, const httplib::Request& req, httplib::Response& res) {
 }
 
 void submit_job(App& app, const httplib::Request& req, httplib::Response& res) {
-  only_params(req, {});
   if (req.has_header("Content-Type")) {
     const std::string ct = req.get_header_value("Content-Type");
     if (ct.find("json") == std::string::npos)
       throw ApiError(415,
                      "Content-Type must be application/json, got \"" + ct.substr(0, 60) + "\"");
   }
+  only_params(req, {});
   const auto key = idempotency_key(req);
   const json doc = parse_json_body(req.body);
   const JobSpec spec = builtin_registry().validate(doc);  // ConfigError -> 422 with the field

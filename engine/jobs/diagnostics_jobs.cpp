@@ -1,3 +1,4 @@
+#include "engine/nn/threads.h"
 #include "engine/jobs/diagnostics_jobs.h"
 
 #include <torch/torch.h>
@@ -27,7 +28,7 @@ struct Session {
 };
 
 Session open(const DiagnosticsSource& src, RunContext& ctx) {
-  if (src.threads > 0) at::set_num_threads(src.threads);
+  nn::set_torch_threads(src.threads);
   Session s;
   if (src.analytic) {
     s.embedder = std::make_unique<AnalyticEmbedder>(src.analytic_scale, src.analytic_points);

@@ -1,3 +1,4 @@
+#include "engine/nn/threads.h"
 #include "engine/jobs/encoder_jobs.h"
 
 #include <chrono>
@@ -116,7 +117,7 @@ void EncoderEvalJobConfig::validate(const std::string& path) const {
 }
 
 void run_encoder_eval(const EncoderEvalJobConfig& cfg, RunContext& ctx) {
-  if (cfg.threads > 0) at::set_num_threads(cfg.threads);
+  nn::set_torch_threads(cfg.threads);
   const json meta = learn::read_checkpoint_meta(cfg.checkpoint);
   if (!meta.contains("encoder"))
     throw RunError("checkpoint " + cfg.checkpoint + " does not describe an encoder");

@@ -1,3 +1,4 @@
+#include "engine/nn/threads.h"
 #include "engine/jobs/render_jobs.h"
 
 #include <torch/torch.h>
@@ -265,7 +266,7 @@ double correlation(nn::PointNet2Encoder& model, const RenderedDataset& d,
 }  // namespace
 
 void run_encoder_finetune(const EncoderFinetuneConfig& cfg, RunContext& ctx) {
-  if (cfg.threads > 0) at::set_num_threads(cfg.threads);
+  nn::set_torch_threads(cfg.threads);
   const json meta = learn::read_checkpoint_meta(cfg.checkpoint);
   if (!meta.contains("encoder"))
     throw RunError("checkpoint " + cfg.checkpoint + " does not describe an encoder");

@@ -1,3 +1,4 @@
+#include "engine/nn/threads.h"
 #include "engine/learn/encoder_trainer.h"
 
 #include <chrono>
@@ -67,7 +68,7 @@ EncoderTrainer::EncoderTrainer(const EncoderTrainConfig& config, std::vector<Obj
       objects_(std::move(objects)),
       sampler_(pointers(objects_), config.architecture().num_points, config.angle_bins,
                config.occlusion, config.augment) {
-  if (config_.threads > 0) at::set_num_threads(config_.threads);
+  nn::set_torch_threads(config_.threads);
   torch::manual_seed(config_.seed);
   model_ = nn::PointNet2Encoder(config_.architecture(), "config.encoder");
   model_->train();

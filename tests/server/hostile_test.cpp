@@ -148,6 +148,7 @@ TEST_F(Hostile, EveryBadRequestIsAClear4xxProblemAndTheServerStaysUp) {
   }
   expect(post(std::string(2 << 20, ' ')), 413, "2 MiB body");
   expect(post(R"({"kind":"assets.sample"})", "text/plain"), 415, "wrong content type");
+  expect(post("kind=assets.sample", "application/x-www-form-urlencoded"), 415, "form body");
   expect(c.Post("/api/jobs", {{"Idempotency-Key", std::string(300, 'k')}},
                 R"({"kind":"assets.sample"})", "application/json"),
          400, "Idempotency-Key too long");

@@ -31,8 +31,9 @@ json tiny_training(int epochs) {
 
 std::vector<std::int64_t> metric_ids(httplib::Client& c, std::int64_t id) {
   std::vector<std::int64_t> out;
-  for (const auto& m : get_json(c, "/api/jobs/" + std::to_string(id) + "/metrics")["metrics"])
-    out.push_back(m["id"].get<std::int64_t>());
+  const json page = get_json(c, "/api/jobs/" + std::to_string(id) + "/metrics");
+  if (!page.is_object()) return out;
+  for (const auto& m : page["metrics"]) out.push_back(m["id"].get<std::int64_t>());
   return out;
 }
 
@@ -138,7 +139,9 @@ TEST(ServerTraining, ServerKilledMidTrainingReattachesWithoutLosingMetrics) {
   server->start();
   auto c2 = server->client();
   const json health = get_json(c2, "/api/health");
-  if (job_state(c2, id) == "running") EXPECT_EQ(health["scheduler"]["reattached"], 1);
+  if (job_state(c2, id) == "running") {
+    EXPECT_EQ(health["scheduler"]["reattached"], 1);
+  }
   ASSERT_TRUE(wait_state(c2, id, "succeeded", 50));
   const auto after = metric_ids(c2, id);
   ASSERT_GT(after.size(), before.size());
