@@ -192,8 +192,8 @@ double seconds_flag(const Args& args, const char* flag, double fallback, double 
     if (used == v.size() && s >= min && s <= max) return s;
   } catch (const std::exception&) {
   }
-  throw UsageError("--" + std::string(flag) + " expects seconds in [" + std::to_string(min) +
-                   ", " + std::to_string(max) + "], got \"" + v + "\"");
+  throw UsageError("--" + std::string(flag) + " expects seconds in [" + std::to_string(min) + ", " +
+                   std::to_string(max) + "], got \"" + v + "\"");
 }
 
 HttpServer* g_server = nullptr;
@@ -202,11 +202,10 @@ void on_serve_signal(int) {
 }
 
 int cmd_serve(int argc, char** argv) {
-  Args args(
-      argc, argv, 2,
-      {"host", "port", "data", "max-jobs", "token", "web", "grace", "max-streams", "allow-host",
-       "heartbeat"},
-      {"public-read"});
+  Args args(argc, argv, 2,
+            {"host", "port", "data", "max-jobs", "token", "web", "grace", "max-streams",
+             "allow-host", "heartbeat"},
+            {"public-read"});
   if (args.has("help")) return std::fputs(kServeHelp, stdout), 0;
   ServerOptions o;
   o.host = args.get("host", o.host);

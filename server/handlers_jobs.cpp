@@ -119,9 +119,16 @@ void list_jobs(App& app, const httplib::Request& req, httplib::Response& res) {
     f.offset = static_cast<int>(
         parse_int_param(req.get_param_value("offset"), "offset", 0, 1'000'000'000));
   std::int64_t total = 0;
-  json jobs = json::array();
-  for (const auto& j : app.store.list_jobs(f, &total)) jobs.push_back(j.to_json());
-  send_json(res, {{"jobs", jobs}, {"total", total}, {"limit", f.limit}, {"offset", f.offset}});
+  std::string body = "{\"jobs\":[";
+  bool first = true;
+  for (const auto& j : app.store.list_jobs(f, &total)) {
+    if (!first) body += ',';
+    body += j.to_json_text();
+    first = false;
+  }
+  body += "],\"total\":" + std::to_string(total) + ",\"limit\":" + std::to_string(f.limit) +
+          ",\"offset\":" + std::to_string(f.offset) + "}";
+  res.set_content(body, "application/json");
 }
 
 void submit_job(App& app, const httplib::Request& req, httplib::Response& res) {
@@ -155,15 +162,16 @@ void get_job(App& app, const httplib::Request& req, httplib::Response& res) {
   const auto id = existing_job_id(app, req);
   auto job = app.store.job(id);
   if (!job) throw ApiError(404, "no job " + std::to_string(id));
-  json j = job->to_json();
   json series = json::array();
   for (const auto& s : app.store.series(id))
     series.push_back({{"name", s.name},
                       {"count", s.count},
                       {"last_step", s.last_step},
                       {"last_value", s.last_value}});
-  j["metrics"] = series;
-  send_json(res, j);
+  std::string body = job->to_json_text();
+  body.pop_back();  // the closing brace: the metric series go in as one more field
+  body += ",\"metrics\":" + series.dump(-1, ' ', false, json::error_handler_t::replace) + "}";
+  res.set_content(body, "application/json");
 }
 
 void delete_job(App& app, const httplib::Request& req, httplib::Response& res) {

@@ -23,14 +23,19 @@ bool is_loopback(const std::string& host) {
 }
 
 // httplib applies a request's Range header to every routed response, problem documents
-// included. The Request it hands out is its own non-const object, so clearing the ranges of a
-// refused request is well-defined.
+// included. The Request it hands to the hooks is its own non-const object, so adjusting it
+// (here and in gate()) through const_cast is well-defined.
 void no_ranges(const httplib::Request& req) { const_cast<httplib::Request&>(req).ranges.clear(); }
 
 // The security gate and the 404/405 logic, before httplib reads a body or dispatches.
 httplib::Server::HandlerResponse gate(api::App& app, const httplib::Request& req,
                                       httplib::Response& res) {
   try {
+    // RFC 9112 6.3: a request with neither Content-Length nor Transfer-Encoding has no body.
+    // httplib 0.11 would instead read it until the read timeout (`curl -X POST` without -d).
+    if (req.method != "GET" && req.method != "HEAD" && !req.has_header("Content-Length") &&
+        !req.has_header("Transfer-Encoding"))
+      const_cast<httplib::Request&>(req).headers.emplace("Content-Length", "0");
     std::string allow;
     const api::Route* route = api::match_route(req.method, req.path, &allow);
     const bool is_api = req.path.rfind("/api/", 0) == 0 || req.path == "/api";
@@ -134,6 +139,7 @@ HttpServer::HttpServer(ServerOptions options) : impl_(std::make_unique<Impl>()) 
   s.set_write_timeout(10, 0);
   s.set_keep_alive_max_count(100);
   s.set_keep_alive_timeout(5);
+  s.set_tcp_nodelay(true);  // headers and body go out in separate writes: no Nagle delay
   const int workers = options.max_streams + kRestWorkers;
   s.new_task_queue = [workers] { return new httplib::ThreadPool(workers); };
   s.set_default_headers({{"X-Content-Type-Options", "nosniff"},

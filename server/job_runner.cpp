@@ -40,7 +40,7 @@ int run_job_process(std::int64_t job_id, const std::filesystem::path& data_dir) 
 
   JobSpec spec;
   try {
-    spec = builtin_registry().validate(job->spec);
+    spec = builtin_registry().validate(job->spec());
   } catch (const std::exception& e) {
     store::Finish f;
     f.state = State::kFailed;

@@ -83,7 +83,7 @@ Job read_job(const Stmt& s) {
   j.id = s.i64(0);
   j.kind = s.text(1);
   j.name = s.text(2);
-  j.spec = json::parse(s.text(3));
+  j.spec_json = s.text(3);
   j.state = parse_state(s.text(4)).value_or(State::kFailed);
   j.created_at = s.f64(5);
   j.queued_at = s.f64(6);
@@ -101,7 +101,7 @@ Job read_job(const Stmt& s) {
   j.resume_from = s.opt_text(18);
   j.checkpoint = s.opt_text(19);
   j.cancel_requested = s.i64(20) != 0;
-  if (auto sum = s.opt_text(21)) j.summary = json::parse(*sum);
+  if (auto sum = s.opt_text(21)) j.summary_json = *sum;
   return j;
 }
 
@@ -153,37 +153,56 @@ double now() {
   return duration<double>(system_clock::now().time_since_epoch()).count();
 }
 
-json Job::to_json() const {
-  json j = json::object();
-  j["id"] = id;
-  j["kind"] = kind;
-  j["name"] = name;
-  j["state"] = state_name(state);
-  j["created_at"] = created_at;
-  j["queued_at"] = queued_at;
-  j["started_at"] = opt(started_at);
-  j["finished_at"] = opt(finished_at);
-  j["progress"] = {{"fraction", progress.fraction},
-                   {"message", progress.message},
-                   {"eta_s", opt(progress.eta_s)}};
-  j["attempt"] = attempt;
-  j["pid"] = opt(pid);
-  j["exit_status"] = opt(exit_status);
-  j["signal"] = opt(signal);
-  j["error"] = opt(error);
-  j["log_tail"] = opt(log_tail);
-  j["cancel_requested"] = cancel_requested;
-  j["resume_from"] = opt(resume_from);
-  j["checkpoint"] = opt(checkpoint);
-  j["summary"] = summary;
-  j["spec"] = spec;
-  return j;
+// The record as JSON text, built field by field: the stored spec and summary (JSON the server
+// wrote itself) are embedded verbatim rather than parsed and dumped again, which is most of the
+// cost of listing jobs.
+std::string Job::to_json_text() const {
+  std::string out = "{";
+  auto key = [&](const char* k) {
+    if (out.size() > 1) out += ',';
+    out += '"';
+    out += k;
+    out += "\":";
+  };
+  auto field = [&](const char* k, const json& v) {
+    key(k);
+    out += v.dump(-1, ' ', false, json::error_handler_t::replace);
+  };
+  field("id", id);
+  field("kind", kind);
+  field("name", name);
+  field("state", state_name(state));
+  field("created_at", created_at);
+  field("queued_at", queued_at);
+  field("started_at", opt(started_at));
+  field("finished_at", opt(finished_at));
+  field("progress", {{"fraction", progress.fraction},
+                     {"message", progress.message},
+                     {"eta_s", opt(progress.eta_s)}});
+  field("attempt", attempt);
+  field("pid", opt(pid));
+  field("exit_status", opt(exit_status));
+  field("signal", opt(signal));
+  field("error", opt(error));
+  field("log_tail", opt(log_tail));
+  field("cancel_requested", cancel_requested);
+  field("resume_from", opt(resume_from));
+  field("checkpoint", opt(checkpoint));
+  key("summary");
+  out += summary_json;
+  key("spec");
+  out += spec_json;
+  return out + "}";
 }
+
+json Job::to_json() const { return json::parse(to_json_text()); }
 
 std::int64_t insert_event(Db& db, std::int64_t job_id, const std::string& type, double time,
                           const json& data) {
   auto s = db.prepare("INSERT INTO events(job_id, type, time, data) VALUES(?, ?, ?, ?)");
-  s.bind(1, job_id).bind(2, type).bind(3, time).bind(4, data.dump());
+  // Engines' log lines may hold invalid UTF-8: replaced, never a reason to lose the batch.
+  s.bind(1, job_id).bind(2, type).bind(3, time).bind(
+      4, data.dump(-1, ' ', false, json::error_handler_t::replace));
   s.run();
   return db.last_insert_id();
 }
@@ -211,7 +230,7 @@ bool apply_finish(Db& db, std::int64_t job_id, std::initializer_list<State> from
   s.bind(1, state_name(f.state)).bind(2, now()).bind(3, f.error).bind(4, f.exit_status);
   s.bind(5, f.signal).bind(6, f.log_tail);
   if (f.summary)
-    s.bind(7, f.summary->dump());
+    s.bind(7, f.summary->dump(-1, ' ', false, json::error_handler_t::replace));
   else
     s.bind_null(7);
   s.bind(8, job_id);
@@ -289,7 +308,9 @@ Store::Created Store::create_job(const JobSpec& spec, const std::optional<std::s
   auto s = c->prepare(
       "INSERT INTO jobs(kind, name, spec, state, created_at, queued_at, idem_key, idem_hash) "
       "VALUES(?, ?, ?, 'queued', ?, ?, ?, ?)");
-  s.bind(1, spec.kind).bind(2, spec.name).bind(3, spec.to_json().dump()).bind(4, t0).bind(5, t0);
+  s.bind(1, spec.kind).bind(2, spec.name);
+  s.bind(3, spec.to_json().dump(-1, ' ', false, json::error_handler_t::replace));
+  s.bind(4, t0).bind(5, t0);
   s.bind(6, idem_key);
   if (idem_key)
     s.bind(7, body_hash);

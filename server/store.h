@@ -46,7 +46,6 @@ struct Progress {
 struct Job {
   std::int64_t id = 0;
   std::string kind, name;
-  json spec;  ///< the resolved spec {"kind", "name"?, "config"}
   State state = State::kQueued;
   double created_at = 0;
   double queued_at = 0;
@@ -58,7 +57,12 @@ struct Job {
   std::int64_t attempt = 0;  ///< 0 for the first run, +1 per resume
   std::optional<std::string> resume_from, checkpoint;
   bool cancel_requested = false;
-  json summary = json::object();
+  std::string spec_json = "{}";     ///< the resolved spec {"kind", "name"?, "config"}, as stored
+  std::string summary_json = "{}";  ///< summary.json of the last attempt, as stored
+  json spec() const { return json::parse(spec_json); }
+  json summary() const { return json::parse(summary_json); }
+  /// The API's job record (what GET /api/jobs/{id} returns, without "metrics").
+  std::string to_json_text() const;
   json to_json() const;
 };
 

@@ -15,12 +15,8 @@ EncoderEmbedder::EncoderEmbedder(nn::PointNet2Encoder model, json info, int batc
 
 std::unique_ptr<EncoderEmbedder> EncoderEmbedder::from_checkpoint(const std::filesystem::path& path,
                                                                   int batch_size) {
-  const json meta = learn::read_checkpoint_meta(path);
-  if (!meta.contains("encoder"))
-    throw RunError("checkpoint " + path.string() + " does not describe an encoder (no \"encoder\")");
-  const auto arch = config::parse<nn::EncoderConfig>(meta["encoder"], "checkpoint.encoder");
-  nn::PointNet2Encoder model(arch, "checkpoint.encoder");
-  learn::load_checkpoint(path, *model, nullptr);
+  nn::PointNet2Encoder model = learn::load_encoder(path);
+  const nn::EncoderConfig arch = model->config();
   json info = {{"type", "encoder"}, {"checkpoint", path.string()}, {"trained", true},
                {"embedding_dim", arch.embedding_dim}, {"num_points", arch.num_points}};
   return std::make_unique<EncoderEmbedder>(std::move(model), std::move(info), batch_size);

@@ -118,12 +118,8 @@ void EncoderEvalJobConfig::validate(const std::string& path) const {
 
 void run_encoder_eval(const EncoderEvalJobConfig& cfg, RunContext& ctx) {
   nn::set_torch_threads(cfg.threads);
-  const json meta = learn::read_checkpoint_meta(cfg.checkpoint);
-  if (!meta.contains("encoder"))
-    throw RunError("checkpoint " + cfg.checkpoint + " does not describe an encoder");
-  const auto arch = config::parse<nn::EncoderConfig>(meta["encoder"], "checkpoint.encoder");
-  nn::PointNet2Encoder model(arch, "checkpoint.encoder");
-  learn::load_checkpoint(cfg.checkpoint, *model, nullptr);
+  nn::PointNet2Encoder model = learn::load_encoder(cfg.checkpoint);
+  const nn::EncoderConfig arch = model->config();
 
   learn::EncoderTrainConfig objs;
   objs.objects = cfg.objects;

@@ -90,6 +90,16 @@ json load_checkpoint(const std::filesystem::path& path, torch::nn::Module& modul
   return meta;
 }
 
+nn::PointNet2Encoder load_encoder(const std::filesystem::path& path) {
+  const json meta = read_checkpoint_meta(path);
+  if (!meta.contains("encoder"))
+    throw RunError("checkpoint " + path.string() + " does not describe an encoder (no \"encoder\")");
+  const auto arch = config::parse<nn::EncoderConfig>(meta["encoder"], "checkpoint.encoder");
+  nn::PointNet2Encoder model(arch, "checkpoint.encoder");
+  load_checkpoint(path, *model, nullptr);
+  return model;
+}
+
 void export_state_dict(const std::filesystem::path& path, const torch::nn::Module& module) {
   c10::Dict<std::string, at::Tensor> dict;
   for (const auto& p : module.named_parameters(/*recurse=*/true)) dict.insert(p.key(), p.value().detach().clone());

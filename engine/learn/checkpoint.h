@@ -8,6 +8,7 @@
 #include <string>
 
 #include "engine/core/config.h"
+#include "engine/nn/encoder.h"
 
 namespace reorient::learn {
 
@@ -23,6 +24,10 @@ json read_checkpoint_meta(const std::filesystem::path& path);
 /// the module's parameters.
 json load_checkpoint(const std::filesystem::path& path, torch::nn::Module& module,
                      torch::optim::Optimizer* optimizer);
+
+/// An encoder saved by encoder.train / encoder.finetune (a checkpoint whose header holds the
+/// "encoder" architecture), built and loaded. Throws RunError naming the file otherwise.
+nn::PointNet2Encoder load_encoder(const std::filesystem::path& path);
 
 /// The module's state_dict (parameters and buffers by dotted name, as PyTorch names them) as a
 /// pickled dict of tensors (torch::pickle_save): `torch.load(path)` in Python returns it, and

@@ -215,6 +215,12 @@ TEST_F(Hostile, EveryBadRequestIsAClear4xxProblemAndTheServerStaysUp) {
   expect(c.Get(job_path("/artifacts/cloud.ply").c_str(), {{"Range", "bytes=0-1,2-3,0-9"}}), 416,
          "overlapping ranges");
 
+  // A POST without Content-Length has no body (not "read until the timeout").
+  const auto t0 = Clock::now();
+  expect_raw("POST " + job_path("/cancel") + " HTTP/1.1\r\n" + h + close, 409,
+             "POST without Content-Length");
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 2.0);
+
   // Protocol-level garbage and the DNS-rebinding guards.
   expect_raw("HELLO\r\n\r\n", 400, "garbage request line");
   expect_raw("GET /" + std::string(20000, 'a') + " HTTP/1.1\r\n" + h + close, 414, "URI too long");

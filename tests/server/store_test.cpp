@@ -86,6 +86,7 @@ TEST(Store, JobWriterCommitsThousandsOfMetricsPerSecondInBatches) {
     for (int i = 0; i < kRows; ++i) w.metric(i / 3, i % 3 ? "loss" : "lr", i * 0.5);
     w.progress(0.5, "half", 3.0);
     w.log("a line");
+    w.log("invalid UTF-8 \xff\xfe survives");
     // Committed while the job goes on: a reader sees rows before the job ends.
     EXPECT_TRUE([&] {
       for (int i = 0; i < 100; ++i) {
@@ -119,6 +120,11 @@ TEST(Store, JobWriterCommitsThousandsOfMetricsPerSecondInBatches) {
   EXPECT_DOUBLE_EQ(job->progress.fraction, 1.0);
   // The state event is the last one: a tailing reader that sees it has seen everything.
   const auto events = s.events_after(id, 0, kRows + 100);
+  std::vector<std::string> lines;
+  for (const auto& e : events)
+    if (e.type == "log") lines.push_back(e.data["line"]);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[1].rfind("invalid UTF-8 ", 0), 0u);
   EXPECT_EQ(events.back().type, "state");
   EXPECT_EQ(events.back().data["state"], "succeeded");
   fs::remove_all(d);

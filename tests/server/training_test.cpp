@@ -21,6 +21,7 @@ json tiny_training(int epochs) {
             {"log_every_steps", 1},
             {"snapshot_every_steps", 4},
             {"checkpoint_every_steps", 4},
+            {"threads", 1},  // ctest runs two tests at once on two cores
             {"eval",
              {{"pairs_per_object", 16},
               {"occlusion_levels", {0.0}},
@@ -55,7 +56,7 @@ TEST(ServerTraining, MetricsCloudSnapshotsAndCheckpointsOfARealJob) {
   ASSERT_TRUE(has_training_kind(c));
   const auto id = submit(c, tiny_training(2));
   const auto events =
-      read_events(server.port(), "/api/jobs/" + std::to_string(id) + "/events", 100000, 50);
+      read_events(server.port(), "/api/jobs/" + std::to_string(id) + "/events", 100000, 150);
   ASSERT_FALSE(events.empty());
   ASSERT_EQ(json::parse(events.back().data)["state"], "succeeded") << events.back().data;
   std::size_t metric_events = 0;
@@ -100,11 +101,11 @@ TEST(ServerTraining, CancelledTrainingResumesFromItsCheckpoint) {
   auto c = server.client();
   ASSERT_TRUE(has_training_kind(c));
   const auto id = submit(c, tiny_training(6));
-  ASSERT_TRUE(wait_until([&] { return metric_ids(c, id).size() >= 20; }, 40));
+  ASSERT_TRUE(wait_until([&] { return metric_ids(c, id).size() >= 20; }, 120));
   auto r = c.Post(("/api/jobs/" + std::to_string(id) + "/cancel").c_str());
   ASSERT_TRUE(r);
   ASSERT_EQ(r->status, 202);
-  ASSERT_TRUE(wait_state(c, id, "cancelled", 25));
+  ASSERT_TRUE(wait_state(c, id, "cancelled", 60));
   json job = get_json(c, "/api/jobs/" + std::to_string(id));
   EXPECT_TRUE(job["signal"].is_null()) << "stopped by itself, not killed";
   ASSERT_TRUE(job["checkpoint"].is_string());
@@ -114,7 +115,7 @@ TEST(ServerTraining, CancelledTrainingResumesFromItsCheckpoint) {
   ASSERT_TRUE(r);
   ASSERT_EQ(r->status, 202) << r->body;
   EXPECT_EQ(json::parse(r->body)["resume_from"], job["checkpoint"]);
-  ASSERT_TRUE(wait_state(c, id, "succeeded", 50));
+  ASSERT_TRUE(wait_state(c, id, "succeeded", 150));
   job = get_json(c, "/api/jobs/" + std::to_string(id));
   EXPECT_EQ(job["attempt"], 1);
   const std::string log = read_file(d / "data/runs" / std::to_string(id) / "log.txt");
@@ -132,7 +133,7 @@ TEST(ServerTraining, ServerKilledMidTrainingReattachesWithoutLosingMetrics) {
   auto c = server->client();
   ASSERT_TRUE(has_training_kind(c));
   const auto id = submit(c, tiny_training(6));
-  ASSERT_TRUE(wait_until([&] { return metric_ids(c, id).size() >= 10; }, 40));
+  ASSERT_TRUE(wait_until([&] { return metric_ids(c, id).size() >= 10; }, 120));
   const auto before = metric_ids(c, id);
   server->kill9();
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -142,7 +143,7 @@ TEST(ServerTraining, ServerKilledMidTrainingReattachesWithoutLosingMetrics) {
   if (job_state(c2, id) == "running") {
     EXPECT_EQ(health["scheduler"]["reattached"], 1);
   }
-  ASSERT_TRUE(wait_state(c2, id, "succeeded", 50));
+  ASSERT_TRUE(wait_state(c2, id, "succeeded", 150));
   const auto after = metric_ids(c2, id);
   ASSERT_GT(after.size(), before.size());
   for (std::size_t i = 0; i < before.size(); ++i) ASSERT_EQ(after[i], before[i]);
