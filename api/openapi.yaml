@@ -59,6 +59,28 @@ paths:
                 type: array
                 items: {$ref: '#/components/schemas/Kind'}
         '401': {$ref: '#/components/responses/Problem'}
+  /api/presets:
+    get:
+      summary: The preset specs of the server's configs directory (configs/*.json)
+      operationId: listPresets
+      responses:
+        '200':
+          description: Each preset with its spec, or the reason it is not valid
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  presets:
+                    type: array
+                    items:
+                      type: object
+                      properties:
+                        name: {type: string, example: encoder_train_small}
+                        file: {type: string}
+                        spec: {$ref: '#/components/schemas/Spec'}
+                        error: {type: string}
+        '401': {$ref: '#/components/responses/Problem'}
   /api/jobs:
     get:
       summary: Jobs, newest first

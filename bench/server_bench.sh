@@ -17,8 +17,12 @@ WORK=$(mktemp -d /tmp/reorient-server-bench.XXXXXX)
 SERVER_PID=
 JOB_PID=
 cleanup() {
-  [ -n "$JOB_PID" ] && kill -9 "$JOB_PID" 2> /dev/null
-  [ -n "$SERVER_PID" ] && kill "$SERVER_PID" 2> /dev/null && wait "$SERVER_PID" 2> /dev/null
+  set +e
+  if [ -n "$JOB_PID" ]; then kill -9 "$JOB_PID" 2> /dev/null; fi
+  if [ -n "$SERVER_PID" ]; then
+    kill "$SERVER_PID" 2> /dev/null
+    wait "$SERVER_PID" 2> /dev/null
+  fi
   rm -rf "$WORK"
 }
 trap cleanup EXIT

@@ -43,6 +43,7 @@ commands:
 const char* kServeHelp = R"(usage: reorient serve [--host 127.0.0.1] [--port 8080] [--data ./data]
                      [--max-jobs N] [--token T] [--public-read] [--web DIR] [--grace S]
                      [--max-streams N] [--allow-host NAME]... [--heartbeat S]
+                     [--configs DIR]
 
 Serves the REST API under /api and the dashboard at /. Each job runs as its own process
 (`reorient run --job ID`); jobs keep running when the server stops, and a restarted server
@@ -58,6 +59,7 @@ re-attaches to them (or marks them interrupted, resumable with POST /api/jobs/ID
   --max-streams  concurrent event streams (default 32; 503 beyond)
   --allow-host   another name clients use for this server (Host / Origin check); repeatable
   --heartbeat    seconds between keep-alive comments on idle event streams (default 15)
+  --configs      directory of preset specs listed by GET /api/presets (default: configs/)
 )";
 
 const char* kRunHelp =
@@ -204,7 +206,7 @@ void on_serve_signal(int) {
 int cmd_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"host", "port", "data", "max-jobs", "token", "web", "grace", "max-streams",
-             "allow-host", "heartbeat"},
+             "allow-host", "heartbeat", "configs"},
             {"public-read"});
   if (args.has("help")) return std::fputs(kServeHelp, stdout), 0;
   ServerOptions o;
@@ -216,6 +218,8 @@ int cmd_serve(int argc, char** argv) {
   o.token = args.get("token");
   o.public_read = args.has("public-read");
   o.web_dir = args.get("web", std::string(REORIENT_WEB_DIR) + "/dist");
+  o.configs_dir = args.get(
+      "configs", (std::filesystem::path(REORIENT_WEB_DIR).parent_path() / "configs").string());
   o.max_streams = args.get_int("max-streams", o.max_streams, 1, 4096);
   o.allow_hosts = args.all("allow-host");
   o.grace_s = seconds_flag(args, "grace", o.grace_s, 0, 86400);

@@ -21,6 +21,7 @@ struct App;
 REORIENT_HANDLER(get_health);
 REORIENT_HANDLER(get_version);
 REORIENT_HANDLER(get_kinds);
+REORIENT_HANDLER(list_presets);
 REORIENT_HANDLER(list_jobs);
 REORIENT_HANDLER(submit_job);
 REORIENT_HANDLER(get_job);

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <vector>
 
+#include "engine/core/fs.h"
 #include "engine/jobs/registry.h"
 #include "server/app.h"
 #include "server/handlers.h"
@@ -17,6 +18,8 @@
 
 namespace reorient::api {
 namespace {
+
+namespace fs = std::filesystem;
 
 constexpr int kMaxPageSize = 1000;
 
@@ -95,6 +98,33 @@ void get_version(App&, const httplib::Request& req, httplib::Response& res) {
 void get_kinds(App&, const httplib::Request& req, httplib::Response& res) {
   only_params(req, {});
   send_json(res, builtin_registry().describe());
+}
+
+void list_presets(App& app, const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  constexpr std::size_t kMaxPresets = 200;
+  constexpr std::uintmax_t kMaxPresetBytes = 1 << 20;
+  std::vector<fs::path> files;
+  std::error_code ec;
+  if (!app.options.configs_dir.empty() && fs::is_directory(app.options.configs_dir, ec))
+    for (const auto& e : fs::directory_iterator(app.options.configs_dir, ec))
+      if (e.path().extension() == ".json" && e.is_regular_file(ec)) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  if (files.size() > kMaxPresets) files.resize(kMaxPresets);
+  json list = json::array();
+  for (const auto& f : files) {
+    json p = {{"name", f.stem().string()}, {"file", f.filename().string()}};
+    try {
+      if (fs::file_size(f) > kMaxPresetBytes) throw std::runtime_error("larger than 1 MiB");
+      json doc = parse_json_body(read_file(f));
+      builtin_registry().validate(doc);  // a preset that would be rejected is listed as an error
+      p["spec"] = std::move(doc);        // as written (defaults are filled in on submit)
+    } catch (const std::exception& e) {
+      p["error"] = e.what();  // listed, so a broken preset is visible rather than missing
+    }
+    list.push_back(p);
+  }
+  send_json(res, {{"presets", list}});
 }
 
 void list_jobs(App& app, const httplib::Request& req, httplib::Response& res) {

@@ -15,7 +15,8 @@ struct ServerOptions {
   int max_jobs = 1;
   std::string token;  ///< Bearer token; required when host is not loopback
   bool public_read = false;
-  std::filesystem::path web_dir;  ///< built dashboard (web/dist); empty: embedded page
+  std::filesystem::path web_dir;      ///< built dashboard (web/dist); empty: embedded page
+  std::filesystem::path configs_dir;  ///< preset specs (*.json) listed by GET /api/presets
   std::size_t max_body_bytes = 1 << 20;
   double grace_s = 10.0;                 ///< cancel: SIGTERM, then SIGKILL after this long
   int max_streams = 32;                  ///< concurrent SSE streams; 503 beyond

@@ -12,6 +12,7 @@ const std::vector<Route>& routes() {
       {"GET", "/api/health", A::kPublic, get_health},
       {"GET", "/api/version", A::kRead, get_version},
       {"GET", "/api/kinds", A::kRead, get_kinds},
+      {"GET", "/api/presets", A::kRead, list_presets},
       {"GET", "/api/jobs", A::kRead, list_jobs},
       {"POST", "/api/jobs", A::kWrite, submit_job},
       {"GET", "/api/jobs/{id}", A::kRead, get_job},

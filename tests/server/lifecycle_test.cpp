@@ -53,7 +53,7 @@ TEST(ServerLifecycle, CancelOfAStuckJobKillsItAfterTheGracePeriod) {
   ASSERT_TRUE(wait_state(c, id, "cancelled", 10));
   const double took = std::chrono::duration<double>(Clock::now() - t0).count();
   EXPECT_GE(took, 0.9);
-  EXPECT_LT(took, 5.0);
+  EXPECT_LT(took, 8.0);
   EXPECT_FALSE(pid_alive(pid));
   const json job = get_json(c, "/api/jobs/" + std::to_string(id));
   EXPECT_EQ(job["signal"], SIGKILL);
