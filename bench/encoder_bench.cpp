@@ -65,7 +65,10 @@ double time_cpp(const nn::EncoderConfig& cfg, int batch, bool train, double seco
 /// Runs the PyTorch baseline in a child process; returns seconds per call or -1.
 double time_pytorch(const std::filesystem::path& arch, int batch, bool train, double seconds,
                     bool tuned_malloc) {
-  std::string cmd;
+  // The baseline gets the BLAS threading the C++ side runs with (nn::set_torch_threads gives
+  // OpenBLAS one thread unless OPENBLAS_NUM_THREADS says otherwise): its fastest setting here.
+  const char* blas_env = std::getenv("OPENBLAS_NUM_THREADS");
+  std::string cmd = "OPENBLAS_NUM_THREADS=" + std::string(blas_env ? blas_env : "1") + " ";
   if (tuned_malloc)
     cmd += "GLIBC_TUNABLES=glibc.malloc.mmap_max=0:glibc.malloc.trim_threshold=1073741824:"
            "glibc.malloc.top_pad=67108864 ";

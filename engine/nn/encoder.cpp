@@ -174,11 +174,30 @@ std::pair<torch::Tensor, torch::Tensor> SetAbstractionImpl::forward(const torch:
   const torch::Tensor centre_idx = farthest_point_sample(xyz, m);
   const torch::Tensor centres = gather_points(xyz, centre_idx);  // (B, M, 3)
   const torch::Tensor neighbours = ball_query(xyz, centres, config_.radius, k);
-  const torch::Tensor grouped =
-      group_relative(xyz, centres, feature_width > 0 ? features : torch::Tensor(), neighbours);
 
-  torch::Tensor h = mlp_->forward(grouped.view({batch * m * k, config_.mlp[0]}));
-  h = h.view({batch, m, k, config_.mlp.back()}).amax(2);  // max over the neighbours
+  // The first layer is linear, so it commutes with the gather: W·[x_j − c, f_j] =
+  // (W·[x_j, f_j]) − W_xyz·c. Projecting the N points once and the M centres once, then
+  // gathering the C₁-wide result, is the same function as grouping and multiplying every one of
+  // the M·K neighbourhood rows (the reference's order), with K·M/N times fewer multiply-adds in
+  // that layer and no (B, M, K, 3 + C) grouped tensor. Parameters (and their names) are those of
+  // mlp_[0], so checkpoints and the PyTorch export are unchanged.
+  const torch::nn::LinearImpl& first = *mlp_[0]->as<torch::nn::LinearImpl>();
+  const torch::Tensor& w = first.weight;  // (C₁, 3 + C)
+  const torch::Tensor table = feature_width > 0 ? torch::cat({xyz, features}, 2) : xyz;
+  const torch::Tensor per_point = torch::matmul(table, w.t());                   // (B, N, C₁)
+  torch::Tensor per_centre = torch::matmul(centres, w.narrow(1, 0, 3).t());      // (B, M, C₁)
+  if (first.bias.defined()) per_centre = per_centre - first.bias;
+  const int64_t width1 = w.size(0);
+  torch::Tensor h = (gather_points(per_point, neighbours) - per_centre.unsqueeze(2))
+                        .view({batch * m * k, width1});
+  for (auto it = mlp_->begin() + 1; it != mlp_->end(); ++it) h = it->forward(h);
+  // Max over the neighbours with the arg-max kept: its backward scatters each gradient to one
+  // slot, where amax's compares the whole (B, M, K, C) input with the result and divides by the
+  // tie count (measured: amax's backward was the largest single cost of a small-preset training
+  // step). Ties are padding slots (copies of one source point, whose gradients the gather's
+  // backward sums anyway) or ReLU zeros (whose gradient the ReLU masks), so the gradient
+  // reaching the parameters and inputs is the same.
+  h = std::get<0>(h.view({batch, m, k, config_.mlp.back()}).max(2));
   return {centres, h};
 }
 

@@ -34,9 +34,14 @@
 //          spacing -- MLPs (6, 16, 16), (19, 32, 32), (35, 48, 128), (131, 128, 128) (the paper's
 //          widths ÷4), mean pooling, head 128->128->128 (the embedding stays 128-d, so the
 //          policy's 395-d observation is unchanged).
-// Measured on the 2-core development machine (OpenBLAS, shared with other jobs, so approximate),
-// forward + backward of a batch of 32 clouds in train mode: paper ≈ 32 s, 6.2 GB peak memory;
-// small ≈ 0.43 s. Memory grows linearly in the batch (≈ 0.2 GB per paper cloud).
+// The first shared-MLP layer of each stage is applied to the N points and M centres before the
+// gather (the layer is linear, so this is the same function; encoder.cpp), which removes 38 % of
+// the small preset's multiply-adds; encoder_macs() still counts the reference's order.
+// Measured on the 2-core development machine (`reorient bench encoder --presets small
+// --batches 16,64 --seconds 3`, quiet machine): small-preset training 289 clouds/s at batch 64
+// (1.58x the PyTorch baseline with tuned malloc, 2.93x with stock malloc), inference 707
+// clouds/s. Paper preset (earlier measurement, before those changes): forward + backward of 32
+// clouds ≈ 32 s, 6.2 GB peak memory, ≈ 0.2 GB per cloud.
 //
 // Example:
 //   EncoderConfig cfg = encoder_preset("paper");        // or config::parse<EncoderConfig>(j, path)

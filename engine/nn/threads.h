@@ -3,17 +3,35 @@
 #pragma once
 
 #include <ATen/Parallel.h>
+#include <dlfcn.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <thread>
 
 namespace reorient::nn {
 
+/// Threads of OpenBLAS's own pool, when the BLAS behind torch is OpenBLAS (found with dlsym;
+/// nothing happens with another BLAS). Returns whether it was OpenBLAS.
+inline bool set_blas_threads(int n) {
+  using SetThreads = void (*)(int);
+  auto* set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+  if (set == nullptr) return false;
+  set(n);
+  return true;
+}
+
 /// requested > 0: that many threads; 0: every core of the machine. Returns the count set.
+/// OpenBLAS is given ONE thread: its pthread pool spins in sched_yield between calls and fights
+/// torch's OpenMP pool for the cores (measured on the 2-core machine, small-preset training
+/// step, batch 64, two torch threads: 0.38 s with both pools, 0.25 s with OpenBLAS on one
+/// thread). An OPENBLAS_NUM_THREADS in the environment is respected (e.g. for a large GEMM-bound
+/// model on a many-core machine).
 inline int set_torch_threads(int requested) {
   const int n = requested > 0 ? requested
                               : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   at::set_num_threads(n);
+  if (std::getenv("OPENBLAS_NUM_THREADS") == nullptr) set_blas_threads(1);
   return n;
 }
 
