@@ -61,6 +61,8 @@ async function startRealServer(extra = []) {
   });
   return {
     url,
+    /** the server's output so far (for failure messages) */
+    output: () => output,
     close: async () => {
       // job processes outlive the server by design: stop the test's jobs first
       await cancelActiveJobs(url, extra.includes('--token') ? extra[extra.indexOf('--token') + 1] : '');
@@ -112,7 +114,8 @@ function launchBrowser() {
 
 before(async () => {
   assert.ok(fs.existsSync(path.join(DIST, 'index.html')), 'web/dist is missing: run `npm run build` in web/ first');
-  server = REAL ? await startRealServer() : await startMockServer({ webDir: DIST, speed: 2, metricsPage: 5 });
+  // the real server lists the repository's presets (GET /api/presets); the mock reads configs/ too
+  server = REAL ? await startRealServer(['--configs', path.join(REPO, 'configs')]) : await startMockServer({ webDir: DIST, speed: 2, metricsPage: 5 });
   browser = await launchBrowser();
 });
 
@@ -381,5 +384,277 @@ test('a token is asked for once on 401 and sent afterwards', { timeout: 30000 },
   // the frame comes through fetch with the Authorization header
   await page.waitForFunction(() => document.getElementById('frame-image')?.naturalWidth > 0, null, { timeout: 10000 });
   assert.equal(await dialog.count(), 0, 'no second prompt');
+  assert.deepEqual(errors, []);
+});
+
+// ---- presets, diagnostics views, the report ----------------------------------------------------
+
+test('a preset from the selector fills the form; the job it submits appears in the list', { timeout: 30000 }, async (t) => {
+  const preset = JSON.parse(fs.readFileSync(path.join(REPO, 'configs', 'assets_sample_small.json'), 'utf8'));
+  const { page, errors } = await newPage(t);
+  await page.goto('#/submit');
+  const option = page.locator('#submit-preset option', { hasText: 'assets_sample_small' });
+  await option.waitFor({ state: 'attached', timeout: 10000 });
+  assert.ok(await page.locator('[data-field="preset"]').isVisible(), 'the preset selector is shown');
+  await page.selectOption('#submit-preset', await option.getAttribute('value'));
+  assert.equal(await page.inputValue('#submit-kind'), preset.kind);
+  assert.equal(await page.inputValue('#submit-name'), preset.name);
+  assert.equal(await page.locator('[data-field="config.num_points"] input').inputValue(), String(preset.config.num_points));
+  const name = `preset run ${Date.now()}`;
+  await page.fill('#submit-name', name);
+  await page.click('#submit-button');
+  await page.waitForURL(/#\/jobs\/[^/]+$/, { timeout: 10000 });
+  const id = decodeURIComponent(new URL(page.url()).hash.replace('#/jobs/', ''));
+  await page.goto('#/');
+  const row = page.locator(`tr[data-job-id="${id}"]`);
+  await row.waitFor({ timeout: 6000 });
+  assert.equal(await row.locator('td').nth(1).textContent(), preset.kind);
+  assert.equal(await row.locator('.job-name').textContent(), name);
+  // the server got the preset's config (the form kept every field)
+  const job = await (await apiFetch(`/api/jobs/${id}`)).json();
+  assert.equal(job.spec.config.object, preset.config.object);
+  assert.deepEqual(job.spec.config.orientation.map((v) => Number(v.toFixed(6))), preset.config.orientation.map((v) => Number(v.toFixed(6))));
+  assert.deepEqual(errors, []);
+});
+
+// Tiny diagnostics on the analytic embedder (z = scale * vec(R): no network, about a second
+// each on the real server): two sweeps at different scales (the report's two columns) and a
+// calibration; the other three kinds for the test of every view.
+const SWEEP = { max_degrees: 180, step_degrees: 30, resamplings: 1 };
+const DIAG_SPECS = {
+  sweepA: { kind: 'diagnostics.sweep', name: 'browser sweep analytic', config: { analytic: true, objects: ['peach'], sweep: SWEEP } },
+  sweepB: { kind: 'diagnostics.sweep', name: 'browser sweep half scale', config: { analytic: true, analytic_scale: 0.5, label: 'analytic x0.5', objects: ['peach'], sweep: SWEEP } },
+  calibration: { kind: 'diagnostics.calibration', name: 'browser calibration', config: { analytic: true, objects: ['peach'], calibration: { pairs: 32, bins: 6 } } },
+};
+const MORE_SPECS = {
+  axisCosine: { kind: 'diagnostics.axis_cosine', name: 'browser axis cosine', config: { analytic: true, objects: ['peach'], axis_cosine: { max_degrees: 180, step_degrees: 30, resamplings: 1 } } },
+  tsne: {
+    kind: 'diagnostics.tsne', name: 'browser tsne',
+    config: REAL
+      ? { analytic: true, objects: ['peach'], samples: { max_degrees: 180, step_degrees: 30, resamplings: 2 }, tsne: { perplexity: 5, iterations: 200, exaggeration_iterations: 50, momentum_switch: 50 } }
+      : { analytic: true, objects: ['peach'], samples: { max_degrees: 180, step_degrees: 30, resamplings: 2 } },
+  },
+  symmetry: {
+    kind: 'diagnostics.symmetry', name: 'browser symmetry',
+    config: REAL
+      ? { analytic: true, objects: ['scissors'], symmetry: { max_degrees: 180, step_degrees: 45, resamplings: 1, threshold: 0.4, top_k: 3 }, render_pairs: 1, render_points: 256 }
+      : { analytic: true, objects: ['scissors'], symmetry: { max_degrees: 180, step_degrees: 45, resamplings: 1, threshold: 0.4, top_k: 3 }, render_pairs: 1 },
+  },
+};
+
+/** fetch with a bounded time, retried (3 tries) on network errors; the error names the cause
+ * and, on the real server, ends with its last output lines. */
+async function apiFetch(pathname, opts = {}) {
+  for (let attempt = 1; ; attempt++) {
+    try {
+      return await fetch(new URL(pathname, server.url), { ...opts, signal: AbortSignal.timeout(5000) });
+    } catch (e) {
+      if (attempt < 3) {
+        await new Promise((r) => setTimeout(r, 300));
+        continue;
+      }
+      const tail = server.output ? `\nserver output:\n${server.output().split('\n').slice(-15).join('\n')}` : '';
+      throw new Error(`${opts.method ?? 'GET'} ${pathname}: ${e.message} (${e.cause?.code ?? e.cause?.message ?? e.name})${tail}`);
+    }
+  }
+}
+
+/** Submits the specs over the API (all at once) and waits until every job succeeded; → ids. */
+async function runJobs(specs, timeoutMs) {
+  // the server runs one job at a time on 2 cores: what earlier tests left running (the preset
+  // test's job; a long run of a failed test) would hold the queue
+  if (REAL) await cancelActiveJobs(server.url, '');
+  const ids = {};
+  for (const [key, spec] of Object.entries(specs)) {
+    // the key makes a retried POST the same submission
+    const headers = { 'Content-Type': 'application/json', 'Idempotency-Key': `browser-${key}-${Date.now()}-${Math.random()}` };
+    const r = await apiFetch('/api/jobs', { method: 'POST', headers, body: JSON.stringify(spec) });
+    assert.ok(r.ok, `${spec.kind} submitted: ${r.status} ${await r.clone().text()}`);
+    ids[key] = String((await r.json()).id);
+  }
+  const deadline = Date.now() + timeoutMs;
+  for (const [key, id] of Object.entries(ids)) {
+    for (;;) {
+      const job = await (await apiFetch(`/api/jobs/${id}`)).json();
+      if (job.state === 'succeeded') break;
+      assert.ok(!['failed', 'cancelled', 'interrupted'].includes(job.state), `${key} (job ${id}) ${job.state}: ${job.error}`);
+      assert.ok(Date.now() < deadline, `${key} (job ${id}) still ${job.state} after ${timeoutMs} ms`);
+      await new Promise((r) => setTimeout(r, 250));
+    }
+  }
+  return ids;
+}
+
+let diagJobs = null; // shared by the diagnostics and report tests (created by the first to run)
+const diagnosticJobs = () => (diagJobs ??= runJobs(DIAG_SPECS, 40000).catch((e) => {
+  diagJobs = null; // the next test tries again
+  throw e;
+}));
+
+/** The fraction of the element's pixels in clearly saturated colours (the colour map, not the
+ * grey background, grid lines and labels). */
+async function saturatedFraction(locator) {
+  const png = PNG.sync.read(await locator.screenshot({ timeout: 10000 }));
+  let n = 0;
+  for (let i = 0; i < png.data.length; i += 4) {
+    const r = png.data[i];
+    const g = png.data[i + 1];
+    const b = png.data[i + 2];
+    if (Math.max(r, g, b) - Math.min(r, g, b) > 60) n++;
+  }
+  return n / (png.width * png.height);
+}
+
+const diagBlock = (diagnostic) => `#diagnostics .diag[data-diagnostic="${diagnostic}"]`;
+
+test('a finished diagnostics job: the sweep as an interactive 3D surface, the calibration charts', { timeout: 60000 }, async (t) => {
+  const ids = await diagnosticJobs();
+  const { page, errors } = await newPage(t);
+  await page.goto(`#/jobs/${ids.sweepA}`);
+  const sweep = diagBlock('rotation_sweep');
+  await page.waitForSelector(`${sweep}[data-ready="true"]`, { timeout: 15000 });
+  await page.waitForTimeout(300); // one animation frame
+  const canvas = page.locator(`${sweep} .surface-view canvas`);
+  const xy = await saturatedFraction(canvas);
+  assert.ok(xy > 0.03, `the surface is drawn in the colour map (${(xy * 100).toFixed(1)}% of the canvas)`);
+  assert.ok(await nonBackgroundFraction(canvas) > xy, 'and differs from the background');
+  const labels = await page.locator(`${sweep} .surface-label`).allTextContents();
+  for (const want of ['0°', '90°', '180°', 'X rotation (deg)', 'Y rotation (deg)', 'distance']) assert.ok(labels.includes(want), `axis label ${want} in ${labels.join(' | ')}`);
+  const bar = page.locator(`${sweep} .color-bar`);
+  assert.equal(Number(await bar.getAttribute('data-lo')), 0);
+  assert.ok(Math.abs(Number(await bar.getAttribute('data-hi')) - 2 * Math.SQRT2) < 1e-3, 'the colour bar spans 0..2√2 (the analytic embedder)');
+  // the other axis pairs
+  await page.click(`${sweep} button.segment[data-surface="Y-Z"]`);
+  await page.waitForSelector(`${sweep} .diag-sweep[data-surface="Y-Z"]`);
+  assert.equal(await page.locator(`${sweep} button.segment[aria-pressed="true"]`).textContent(), 'Y–Z');
+  assert.ok((await page.locator(`${sweep} .surface-label`).allTextContents()).includes('Z rotation (deg)'));
+  await page.waitForTimeout(300);
+  const yz = await saturatedFraction(canvas);
+  assert.ok(yz > 0.03, `Y–Z drawn (${(yz * 100).toFixed(1)}%)`);
+  // orbit: a drag changes the picture; hovering the surface reads a grid value
+  const box = await canvas.boundingBox();
+  const before = await canvas.screenshot();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width / 2 + 120, box.y + box.height / 2 + 30, { steps: 4 });
+  await page.mouse.up();
+  await page.waitForTimeout(300);
+  assert.ok(!before.equals(await canvas.screenshot()), 'dragging rotates the view');
+  await page.click(`${sweep} button:has-text("Reset view")`);
+  let readout = '';
+  for (const [fx, fy] of [[0.5, 0.35], [0.5, 0.25], [0.45, 0.45], [0.55, 0.3], [0.5, 0.5]]) {
+    await page.mouse.move(box.x + box.width * fx, box.y + box.height * fy);
+    await page.waitForTimeout(100);
+    readout = await page.locator(`${sweep} .readout`).textContent();
+    if (/°.*: \d/.test(readout)) break;
+  }
+  assert.match(readout, /^Y -?[\d.]+°, Z -?[\d.]+°: [\d.]+/, 'hovering the surface shows its value');
+
+  // the calibration job: scatter, fit, bins, and the numbers
+  await page.goto(`#/jobs/${ids.calibration}`);
+  const cal = diagBlock('calibration');
+  await page.waitForSelector(`${cal}[data-ready="true"]`, { timeout: 15000 });
+  const chart = page.locator(`${cal} .plot-chart[data-chart="calibration"]`);
+  assert.equal(await chart.getAttribute('data-points'), '32');
+  await chart.locator('.uplot canvas').first().waitFor({ timeout: 5000 });
+  const legend = await chart.locator('.u-legend .u-series').allTextContents();
+  for (const want of ['pairs', 'fit', 'ideal', 'bin mean']) assert.ok(legend.some((l) => l.includes(want)), `legend ${want}: ${legend.join(' | ')}`);
+  const stats = Object.fromEntries(await page.locator(`${cal} table.diag-stats tr`).evaluateAll((rows) => rows.map((r) => [r.cells[0].textContent, r.cells[1].textContent])));
+  assert.ok(Number(stats['Pearson r']) > 0.9, `Pearson ${stats['Pearson r']}`);
+  assert.ok(Number(stats['Spearman ρ']) > 0.9, `Spearman ${stats['Spearman ρ']}`);
+  assert.equal(stats.pairs, '32');
+  t.diagnostic(`${REAL ? 'real' : 'mock'} server: surface X–Y ${(xy * 100).toFixed(1)}% / Y–Z ${(yz * 100).toFixed(1)}% colour-mapped; readout "${readout}"; calibration Pearson ${stats['Pearson r']}, R² ${stats['R²']}`);
+  assert.deepEqual(errors, []);
+});
+
+test('the report puts two jobs side by side: selected on the list, opened from a job page', { timeout: 60000 }, async (t) => {
+  const ids = await diagnosticJobs();
+  const { page, errors } = await newPage(t);
+  // tick the two sweeps on the job list, then "Report"
+  await page.goto('#/');
+  for (const id of [ids.sweepA, ids.sweepB]) {
+    const tick = page.locator(`input.select-job[data-job-id="${id}"]`);
+    await tick.waitFor({ timeout: 6000 });
+    await tick.check();
+  }
+  assert.ok(await page.locator('#report-selected').isEnabled(), 'two ticked: the report button is enabled');
+  await page.click('#report-selected');
+  await page.waitForURL(new RegExp(`#/report\\?a=${ids.sweepA}&b=${ids.sweepB}$`), { timeout: 5000 });
+  const row = page.locator('.report-row[data-diagnostic="rotation_sweep"][data-object="peach"]');
+  for (const side of ['a', 'b']) await row.locator(`.report-cell[data-side="${side}"][data-ready="true"]`).waitFor({ timeout: 15000 });
+  await page.waitForTimeout(300);
+  const fracs = [];
+  for (const side of ['a', 'b']) {
+    const f = await saturatedFraction(row.locator(`.report-cell[data-side="${side}"] .surface-view canvas`));
+    assert.ok(f > 0.02, `column ${side} draws its surface (${(f * 100).toFixed(1)}%)`);
+    fracs.push(f);
+  }
+  // one colour scale for both: A's range (B is half of it)
+  const his = await row.locator('.color-bar').evaluateAll((els) => els.map((e) => Number(e.dataset.hi)));
+  assert.equal(his.length, 2);
+  assert.ok(Math.abs(his[0] - 2 * Math.SQRT2) < 1e-3 && his[0] === his[1], `shared colour scale: ${his}`);
+  // the compare table: both columns and the difference
+  const cell = (key, side) => page.locator(`table.compare tr[data-row="rotation_sweep:peach"][data-key="${key}"] td[data-side="${side}"]`).textContent();
+  assert.equal(Number(await cell('X-Y.max', 'a')).toFixed(3), (2 * Math.SQRT2).toFixed(3));
+  assert.equal(Number(await cell('X-Y.max', 'b')).toFixed(3), Math.SQRT2.toFixed(3));
+  // linked views: choosing Z–X in A switches B too
+  await row.locator('.report-cell[data-side="a"] button.segment[data-surface="Z-X"]').click();
+  await row.locator('.report-cell[data-side="b"] .diag-sweep[data-surface="Z-X"]').waitFor({ timeout: 3000 });
+  // own scales on demand
+  await row.locator('input.shared-scale').uncheck();
+  await page.waitForFunction(() => {
+    const bars = [...document.querySelectorAll('.report-row[data-diagnostic="rotation_sweep"] .color-bar')];
+    return bars.length === 2 && Number(bars[1].dataset.hi) < Number(bars[0].dataset.hi);
+  }, null, { timeout: 5000 });
+
+  // from the calibration job's page: a report with the second sweep; each column has its own
+  await page.goto(`#/jobs/${ids.calibration}`);
+  await page.waitForSelector(`${diagBlock('calibration')}[data-ready="true"]`, { timeout: 15000 });
+  const choice = page.locator('#report-with option', { hasText: DIAG_SPECS.sweepB.name });
+  await choice.waitFor({ state: 'attached', timeout: 10000 });
+  await page.selectOption('#report-with', await choice.getAttribute('value'));
+  await page.waitForURL(new RegExp(`#/report\\?a=${ids.calibration}&b=${ids.sweepB}$`), { timeout: 5000 });
+  const calRow = page.locator('.report-row[data-diagnostic="calibration"]');
+  await calRow.locator('.report-cell[data-side="a"][data-ready="true"] .plot-chart[data-points="32"]').waitFor({ timeout: 15000 });
+  assert.match(await calRow.locator('.report-cell[data-side="b"] .empty').textContent(), /B has no Calibration of peach/);
+  await page.locator('.report-row[data-diagnostic="rotation_sweep"] .report-cell[data-side="b"][data-ready="true"] canvas').waitFor({ timeout: 15000 });
+  const heads = await page.locator('.report-head').allTextContents();
+  assert.ok(heads[0].includes(DIAG_SPECS.calibration.name) && heads[1].includes(DIAG_SPECS.sweepB.name), `column heads: ${heads.join(' | ')}`);
+  const pearson = await page.locator('table.compare tr[data-row="calibration:peach"][data-key="pearson"] td[data-side="a"]').textContent();
+  assert.ok(Number(pearson) > 0.9, `the compare table has the calibration's Pearson r (${pearson})`);
+  t.diagnostic(`${REAL ? 'real' : 'mock'} server: report columns ${fracs.map((f) => `${(f * 100).toFixed(1)}%`).join(' / ')} colour-mapped, shared hi ${his[0].toFixed(4)}`);
+  assert.deepEqual(errors, []);
+});
+
+test('every diagnostic view: axis-delta cosine charts, t-SNE scatter, symmetry table and renders', { timeout: 45000 }, async (t) => {
+  const ids = await runJobs(MORE_SPECS, 30000);
+  const { page, errors } = await newPage(t);
+  await page.goto(`#/jobs/${ids.axisCosine}`);
+  const ac = diagBlock('axis_delta_cosine');
+  await page.waitForSelector(`${ac}[data-ready="true"]`, { timeout: 15000 });
+  const charts = await page.locator(`${ac} .plot-chart`).evaluateAll((els) => els.map((e) => `${e.dataset.chart}:${e.dataset.points}`));
+  assert.deepEqual(charts, ['axis_cosine_cross:6', 'axis_cosine_same:5', 'axis_cosine_norm:6']);
+  assert.equal(await page.locator(`${ac} .plot-chart .uplot`).count(), 3);
+
+  await page.goto(`#/jobs/${ids.tsne}`);
+  const ts = diagBlock('rotation_tsne');
+  await page.waitForSelector(`${ts}[data-ready="true"]`, { timeout: 15000 });
+  const view = page.locator(`${ts} .diag-tsne`);
+  const n = Number(await view.getAttribute('data-points'));
+  assert.equal(n, 3 * 7 * 2, 'three axes x 7 angles x 2 resamplings');
+  const drawn = await saturatedFraction(page.locator(`${ts} canvas.tsne-canvas`));
+  assert.ok(drawn > 0.002, `t-SNE markers drawn (${(drawn * 100).toFixed(2)}%)`);
+  await page.locator(`${ts} input[data-axis="Y"]`).uncheck();
+  await page.waitForFunction((want) => document.querySelector('.diag-tsne')?.dataset.visible === String(want), n - 14, { timeout: 3000 });
+  await page.selectOption(`${ts} select.tsne-color`, 'axis');
+  assert.ok(await page.locator(`${ts} .color-bar`).isHidden(), 'no angle colour bar when coloured by axis');
+
+  await page.goto(`#/jobs/${ids.symmetry}`);
+  const sy = diagBlock('symmetry_stress');
+  await page.waitForSelector(`${sy}[data-ready="true"]`, { timeout: 15000 });
+  const rows = await page.locator(`${sy} table.symmetry-pairs tbody tr`).count();
+  assert.ok(rows >= 1 && rows <= 3, `top pairs listed (${rows})`);
+  await page.waitForFunction((sel) => document.querySelector(`${sel} .symmetry-render img`)?.naturalWidth > 0, sy, { timeout: 10000 });
+  t.diagnostic(`${REAL ? 'real' : 'mock'} server: ${charts.join(' ')}; t-SNE ${n} points; symmetry ${rows} pairs with a render`);
   assert.deepEqual(errors, []);
 });

@@ -15,6 +15,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import zlib from 'node:zlib';
 import { fileURLToPath } from 'node:url';
+import { DIAGNOSTIC_KINDS, runDiagnostic } from './mock_diagnostics.mjs';
 
 const HERE = path.dirname(fileURLToPath(import.meta.url));
 const REPO = path.resolve(HERE, '..', '..');
@@ -68,6 +69,8 @@ const KINDS = [
     steps: 60,
     stepMs: 150,
   },
+  // diagnostics.sweep, .axis_cosine, .tsne, .symmetry, .calibration (mock_diagnostics.mjs)
+  ...DIAGNOSTIC_KINDS,
 ];
 
 function defaultsOf(schema) {
@@ -335,6 +338,7 @@ class Job {
   }
 
   tick() {
+    if (this.kind.diagnostic) return this.diagnosticTick();
     const total = this.kind.steps;
     this.step++;
     const s = this.step;
@@ -367,6 +371,25 @@ class Job {
       this.message = 'done';
       this.setState('succeeded');
     }
+  }
+
+  /** A diagnostics job: progress per step, then its JSON (and PNG) artifacts and summary. */
+  diagnosticTick() {
+    const total = this.kind.steps;
+    this.step++;
+    this.progress = this.step / total;
+    this.message = `diagnosing ${this.config.objects.join(', ')}`;
+    this.emit('progress', { fraction: this.progress, message: this.message });
+    if (this.step < total) return;
+    clearInterval(this.timer);
+    this.timer = null;
+    const seed = this.config.seed ?? 0;
+    const { artifacts, summary } = runDiagnostic(this.kind.kind, this.config, (k) => renderFramePng(fakeClouds(600, (k + 1) * 0.7, seed)));
+    for (const [p, bytes] of artifacts) this.addArtifact(p, bytes);
+    this.summary = summary;
+    this.logLine(`wrote ${artifacts.map(([p]) => p).join(', ')}`);
+    this.message = 'done';
+    this.setState('succeeded');
   }
 
   snapshot(kind, name, step, bytes, mime) {

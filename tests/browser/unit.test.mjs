@@ -9,7 +9,18 @@ import { Series, SeriesSet, ema } from '../../web/src/lib/series.js';
 import { normalizeJob, normalizeJobList, normalizeMetrics, parseMetricsCsv, normalizeArtifacts, normalizePresets, estimateEta, isTerminal } from '../../web/src/lib/jobs.js';
 import { fieldKind, parseList, nearestField, splitPath, constraintHint, defaultsOf } from '../../web/src/lib/schema.js';
 import { formatBytes, formatDuration, formatNumber, toDate } from '../../web/src/lib/format.js';
+import {
+  AXIS_PAIRS, COLORMAP_STOPS, colorAt, colormapGradient, compareRows, degreeTicks, diagnosticArtifacts, diagnosticMetrics,
+  finiteRange, niceTicks, pairDiagnostics, parseIdList, readDiagnostic, sharedScales, sweepRange, unionRange,
+} from '../../web/src/lib/diagnostics.js';
 import { encodeCloud } from './mock_server.mjs';
+import { runDiagnostic } from './mock_diagnostics.mjs';
+import fs from 'node:fs';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const FIXTURES = path.join(path.dirname(fileURLToPath(import.meta.url)), 'fixtures', 'diagnostics');
+const fixture = (name) => JSON.parse(fs.readFileSync(path.join(FIXTURES, name), 'utf8'));
 
 const toArrayBuffer = (buf) => buf.buffer.slice(buf.byteOffset, buf.byteOffset + buf.byteLength);
 
@@ -149,4 +160,164 @@ test('format helpers', () => {
   assert.equal(formatNumber(0.12345678), '0.12346');
   assert.equal(toDate('1700000000').getTime(), 1700000000000);
   assert.equal(toDate('not a date'), null);
+});
+
+// ---- diagnostics (web/src/lib/diagnostics.js) ------------------------------------------------
+// The fixtures are the real engine's artifacts (tests/browser/fixtures/diagnostics/README.md);
+// the mock's documents are the second, independent writer of the same format.
+
+test('diagnosticArtifacts finds the diagnostic JSON files, in display order', () => {
+  const list = ['calibration_peach.json', 'calibration_all.png', 'sweep_rubiks_cube.json', 'sweep_peach.png', 'snapshots/sweep_peach.json',
+    { path: 'symmetry_medium_clamp.json', size: 10 }, 'symmetry_medium_clamp_pair0.png', 'axis_cosine_tuna_can.json', 'tsne_pear.json', 'summary.json', 'sweep_peach.json'];
+  const found = diagnosticArtifacts(list);
+  assert.deepEqual(found.map((a) => `${a.diagnostic}:${a.object}`), [
+    'rotation_sweep:peach', 'rotation_sweep:rubiks_cube', 'axis_delta_cosine:tuna_can', 'rotation_tsne:pear', 'symmetry_stress:medium_clamp', 'calibration:peach']);
+  assert.equal(found.find((a) => a.object === 'medium_clamp').size, 10);
+  assert.deepEqual(diagnosticArtifacts(null), []);
+});
+
+test('readDiagnostic reads the engine\'s sweep, axis cosine, t-SNE, symmetry and calibration', () => {
+  const sweep = readDiagnostic(fixture('sweep_peach.json'));
+  assert.equal(sweep.diagnostic, 'rotation_sweep');
+  assert.equal(sweep.object, 'peach');
+  assert.equal(sweep.label, 'analytic');
+  assert.deepEqual(sweep.angles, [0, 90, 180]);
+  assert.deepEqual(sweep.surfaces.map((s) => s.key), AXIS_PAIRS);
+  assert.equal(sweep.surfaces[0].mean.length, 3);
+  assert.ok(Math.abs(sweep.surfaces[0].mean[0][1] - 2) < 1e-9, 'R_X(90°): |vec(R) - vec(I)| = 2');
+  assert.equal(sweep.surfaces[0].mean[0][0], 0);
+
+  const ac = readDiagnostic(fixture('axis_cosine_peach.json'));
+  assert.deepEqual(ac.angles, [60, 120, 180]);
+  assert.deepEqual(ac.cross.map((c) => c.key), AXIS_PAIRS);
+  assert.deepEqual(ac.same.map((c) => c.axis), ['X', 'Y', 'Z']);
+  assert.deepEqual(ac.same[0].angles, [120, 180]);
+  assert.equal(ac.norm.length, 3);
+
+  const ts = readDiagnostic(fixture('tsne_peach.json'));
+  assert.equal(ts.points.length, 9);
+  assert.deepEqual([...new Set(ts.points.map((p) => p.axis))], ['X', 'Y', 'Z']);
+  assert.equal(ts.maxDeg, 180);
+  assert.equal(ts.iterations, 100);
+  assert.ok(ts.kl.length > 0);
+
+  const sy = readDiagnostic(fixture('symmetry_scissors.json'));
+  assert.equal(sy.pairs.length, 2);
+  assert.equal(sy.above, 3);
+  assert.equal(sy.threshold, 0.4);
+  assert.equal(sy.pairs[0].image, 'symmetry_scissors_pair0.png', 'a pair finds its render');
+  assert.equal(sy.renders.length, 1);
+
+  const cal = readDiagnostic(fixture('calibration_peach.json'));
+  assert.equal(cal.angle.length, 8);
+  assert.equal(cal.distance.length, 8);
+  assert.ok(cal.pearson > 0.9 && cal.fit.r2 > 0.9);
+  assert.equal(cal.binned.centre.length, 3);
+});
+
+test('readDiagnostic tolerates nulls, missing parts and other documents', () => {
+  assert.equal(readDiagnostic(null), null);
+  assert.equal(readDiagnostic([]), null);
+  assert.equal(readDiagnostic({ status: 'succeeded' }), null);
+  assert.equal(readDiagnostic({ diagnostic: 'rotation_sweep', angles_deg: [0, 90] }), null, 'no surfaces');
+  const s = readDiagnostic({ angles_deg: [0, 90], surfaces: [{ x_axis: 'x', y_axis: 'y', mean: [[0, null], [1, 2]] }] }, 'rotation_sweep');
+  assert.equal(s.surfaces[0].key, 'X-Y');
+  assert.ok(Number.isNaN(s.surfaces[0].mean[0][1]), 'null reads as NaN');
+  assert.deepEqual(s.surfaces[0].std, []);
+  const c = readDiagnostic({ diagnostic: 'calibration', angle_rad: [0.1, 0.2, 0.3], distance: [0.1, 0.2], pearson: null });
+  assert.equal(c.angle.length, 2, 'pairs: the shorter of the two arrays');
+  assert.ok(Number.isNaN(c.pearson));
+  const sy = readDiagnostic({ diagnostic: 'symmetry_stress', pairs: [], best: { axis1: 'X', deg1: 10, axis2: 'Z', deg2: 20, cosine: 0.3 } });
+  assert.equal(sy.pairs.length, 0);
+  assert.equal(sy.best.cosine, 0.3);
+});
+
+test('the mock\'s documents read like the engine\'s (same numbers for the analytic embedder)', () => {
+  const engine = readDiagnostic(fixture('sweep_peach.json'));
+  const { artifacts } = runDiagnostic('diagnostics.sweep', { analytic: true, analytic_scale: 1, label: '', objects: ['peach'], sweep: { max_degrees: 180, step_degrees: 90, resamplings: 1, seed: 7 } });
+  const mock = readDiagnostic(JSON.parse(artifacts[0][1].toString('utf8')));
+  assert.deepEqual(mock.angles, engine.angles);
+  for (let k = 0; k < 3; k++) {
+    for (let j = 0; j < 3; j++) for (let i = 0; i < 3; i++) assert.ok(Math.abs(mock.surfaces[k].mean[j][i] - engine.surfaces[k].mean[j][i]) < 1e-6, `surface ${k} [${j}][${i}]`);
+  }
+  for (const kind of ['axis_cosine', 'tsne', 'symmetry', 'calibration']) {
+    const cfg = { analytic: true, analytic_scale: 1, label: '', objects: ['pear'], render_pairs: 1 };
+    cfg[{ axis_cosine: 'axis_cosine', tsne: 'samples', symmetry: 'symmetry', calibration: 'calibration' }[kind]] = { max_degrees: 180, step_degrees: 45, resamplings: 1, seed: 1, threshold: 0.4, top_k: 3, pairs: 16, bins: 4 };
+    const out = runDiagnostic(`diagnostics.${kind}`, cfg, () => Buffer.from('png'));
+    const json = out.artifacts.find(([p]) => p.endsWith('.json'));
+    assert.ok(readDiagnostic(JSON.parse(json[1].toString('utf8'))), `mock ${kind} reads`);
+  }
+});
+
+test('colour map: blue low, red high, clamped, grey for NaN; gradient and ticks', () => {
+  assert.deepEqual(colorAt(0), COLORMAP_STOPS[0][1]);
+  assert.deepEqual(colorAt(1), COLORMAP_STOPS[COLORMAP_STOPS.length - 1][1]);
+  assert.deepEqual(colorAt(-3), colorAt(0));
+  assert.deepEqual(colorAt(7), colorAt(1));
+  assert.deepEqual(colorAt(Number.NaN), [150, 150, 150]);
+  const [r0, , b0] = colorAt(0);
+  const [r1, , b1] = colorAt(1);
+  assert.ok(b0 > r0 && r1 > b1, 'blue at the bottom, red at the top');
+  const mid = colorAt(0.3);
+  assert.deepEqual(mid, COLORMAP_STOPS[1][1]);
+  assert.match(colormapGradient(), /^linear-gradient\(to top, rgb\(38,57,178\) 0%,.* 100%\)$/);
+  assert.deepEqual(niceTicks(0, 2.83, 5), [0, 0.5, 1, 1.5, 2, 2.5]);
+  assert.deepEqual(niceTicks(0, 1, 3), [0, 0.5, 1]);
+  assert.deepEqual(niceTicks(0, 0.0036, 4), [0, 0.001, 0.002, 0.003]);
+  assert.deepEqual(niceTicks(-1, 1, 5), [-1, -0.5, 0, 0.5, 1]);
+  assert.deepEqual(niceTicks(1, 1), [1]);
+  assert.deepEqual(degreeTicks(0, 180), [0, 30, 60, 90, 120, 150, 180]);
+  assert.deepEqual(degreeTicks(0, 360), [0, 60, 120, 180, 240, 300, 360]);
+  assert.deepEqual(degreeTicks(0, 90), [0, 15, 30, 45, 60, 75, 90]);
+});
+
+test('ranges shared by two views: sweeps, charts, t-SNE angles', () => {
+  assert.deepEqual(finiteRange([1, [null, Number.NaN, -2]], 5), { lo: -2, hi: 5 });
+  assert.equal(finiteRange([null]), null);
+  assert.deepEqual(unionRange({ lo: 0, hi: 1 }, null, { lo: -1, hi: 0.5 }), { lo: -1, hi: 1 });
+  assert.equal(unionRange(null), null);
+  const a = readDiagnostic(fixture('sweep_peach.json'));
+  const half = { ...a, surfaces: a.surfaces.map((s) => ({ ...s, mean: s.mean.map((r) => r.map((v) => v / 2)) })) };
+  const r = sweepRange([a, half]);
+  assert.equal(r.lo, 0);
+  assert.ok(Math.abs(r.hi - 2 * Math.SQRT2) < 1e-9);
+  assert.deepEqual(sweepRange([]), { lo: 0, hi: 1 });
+  assert.deepEqual(sharedScales('rotation_sweep', half, null).range, sweepRange([half]));
+  const flat = { ...a, surfaces: a.surfaces.map((s) => ({ ...s, mean: s.mean.map((row) => row.map(() => 0)) })) };
+  assert.ok(sweepRange([flat]).hi > 0, 'a flat surface still gets a range');
+  const cal = readDiagnostic(fixture('calibration_peach.json'));
+  const cs = sharedScales('calibration', cal, { ...cal, distance: cal.distance.map((d) => d * 3), binned: { ...cal.binned, mean: [], std: [] } });
+  assert.equal(cs.ranges.x.hi, Math.PI);
+  assert.ok(cs.ranges.y.hi >= Math.max(...cal.distance) * 3 - 1e-9);
+  const ac = readDiagnostic(fixture('axis_cosine_peach.json'));
+  const as = sharedScales('axis_delta_cosine', ac, null).ranges;
+  assert.ok(Math.abs(as.cross.lo - 0.125) < 1e-6 && Math.abs(as.cross.hi - 0.5) < 1e-6, JSON.stringify(as.cross));
+  const ts = readDiagnostic(fixture('tsne_peach.json'));
+  assert.equal(sharedScales('rotation_tsne', ts, { ...ts, maxDeg: 360 }).maxDeg, 360);
+  assert.deepEqual(sharedScales('symmetry_stress', null, null), {});
+});
+
+test('pairing two columns and the compare table', () => {
+  const sweep = { ...readDiagnostic(fixture('sweep_peach.json')) };
+  const cal = readDiagnostic(fixture('calibration_peach.json'));
+  const calB = { ...cal, pearson: 0.5 };
+  const pear = { ...cal, object: 'pear' };
+  const rows = pairDiagnostics([cal, sweep, pear], [calB]);
+  assert.deepEqual(rows.map((r) => r.key), ['rotation_sweep:peach', 'calibration:peach', 'calibration:pear']);
+  assert.equal(rows[0].b, null);
+  assert.equal(rows[1].a, cal);
+  assert.equal(rows[1].b, calB);
+  const table = compareRows(rows);
+  const pearson = table.find((r) => r.row === 'calibration:peach' && r.key === 'pearson');
+  assert.equal(pearson.a, cal.pearson);
+  assert.equal(pearson.b, 0.5);
+  assert.ok(Math.abs(pearson.delta - (0.5 - cal.pearson)) < 1e-12);
+  const onlyA = table.find((r) => r.row === 'rotation_sweep:peach' && r.key === 'X-Y.max');
+  assert.equal(onlyA.b, null);
+  assert.equal(onlyA.delta, null);
+  assert.deepEqual(diagnosticMetrics(readDiagnostic(fixture('symmetry_scissors.json'))).map((m) => m.key), ['above', 'best.cosine', 'best.pair']);
+  assert.equal(diagnosticMetrics(readDiagnostic(fixture('symmetry_scissors.json'))).find((m) => m.key === 'best.pair').value, 'X 180° vs Y 180°');
+  assert.deepEqual(diagnosticMetrics(null), []);
+  assert.deepEqual(parseIdList(' 3, 5,,7 '), ['3', '5', '7']);
+  assert.deepEqual(parseIdList(null), []);
 });

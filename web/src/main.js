@@ -1,11 +1,12 @@
-// Entry point: hash routes #/ (jobs), #/submit, #/jobs/{id}. Each page's mount function returns
-// its cleanup (streams, timers, WebGL), called when the route changes.
+// Entry point: hash routes #/ (jobs), #/submit, #/jobs/{id}, #/report?a={id}&b={id}. Each page's
+// mount function returns its cleanup (streams, timers, WebGL), called when the route changes.
 
 import './style.css';
 import { changeToken, get } from './api.js';
 import { mountJobs } from './pages/jobs.js';
 import { mountSubmit } from './pages/submit.js';
 import { mountJob } from './pages/job.js';
+import { mountReport } from './pages/report.js';
 
 const app = document.getElementById('app');
 let cleanup = null;
@@ -17,6 +18,7 @@ function parseRoute() {
   const m = path.match(/^\/jobs\/([^/]+)$/);
   if (m) return { page: 'job', id: decodeURIComponent(m[1]), params };
   if (path === '/submit') return { page: 'submit', params };
+  if (path === '/report') return { page: 'report', params };
   return { page: 'jobs', params };
 }
 
@@ -31,6 +33,7 @@ function route() {
   }
   document.title = r.page === 'submit' ? 'New job · reorient' : 'reorient';
   if (r.page === 'job') cleanup = mountJob(app, r.id);
+  else if (r.page === 'report') cleanup = mountReport(app, r.params);
   else if (r.page === 'submit') cleanup = mountSubmit(app, r.params);
   else cleanup = mountJobs(app, r.params);
 }

@@ -1,6 +1,7 @@
 // One job: header (state, progress, ETA, cancel / resume / delete), live metric charts with
-// EMA smoothing and overlaid runs, the latest point cloud, the latest frame, the log tail, the
-// artifacts and the resolved config. History comes over REST; live updates over SSE.
+// EMA smoothing and overlaid runs, the diagnostics views (when the job wrote diagnostic JSON
+// artifacts), the latest point cloud, the latest frame, the log tail, the artifacts and the
+// resolved config. History comes over REST; live updates over SSE.
 
 import { ApiError, del, downloadWithToken, get, hasToken, jobPath, post } from '../api.js';
 import { JobStream } from '../events.js';
@@ -19,6 +20,7 @@ import {
 } from '../lib/jobs.js';
 import { SeriesSet } from '../lib/series.js';
 import { MetricChart, RUN_COLORS } from '../ui/chart.js';
+import { DiagnosticsPanel } from '../ui/diagnostics_panel.js';
 import { h, progressBar, setChildren, stateBadge } from '../ui/dom.js';
 
 const JOB_POLL_MS = 5000;
@@ -162,7 +164,10 @@ export function mountJob(root, jobId) {
   const configPre = h('pre', { className: 'config mono' });
   const configSection = h('details', { className: 'panel config-panel' }, h('summary', {}, 'Config'), configPre);
 
-  root.append(header, summarySection, metricsSection,
+  // ---- diagnostics (ui/diagnostics_panel.js) -------------------------------------------------
+  const diagnostics = new DiagnosticsPanel(jobId);
+
+  root.append(header, summarySection, diagnostics.el, metricsSection,
     h('div', { className: 'two-col media' }, cloudSection, frameSection),
     h('div', { className: 'two-col' }, logSection, artifactSection),
     configSection);
@@ -193,6 +198,7 @@ export function mountJob(root, jobId) {
     deleteBtn.hidden = !terminal;
     if (job.config && !configPre.textContent) configPre.textContent = JSON.stringify(job.config, null, 2);
     renderSummary(job.raw.summary);
+    diagnostics.setKind(job.kind);
     document.title = `${job.name || job.id} · reorient`;
   }
 
@@ -542,6 +548,7 @@ export function mountJob(root, jobId) {
       }));
       artifactTable.hidden = list.length === 0;
       noArtifacts.hidden = list.length > 0;
+      diagnostics.update(list);
     } catch (e) {
       if (alive && !(e instanceof ApiError && e.status === 404)) noArtifacts.textContent = `Cannot load artifacts: ${e.message}`;
     }
@@ -645,6 +652,7 @@ export function mountJob(root, jobId) {
     for (const c of charts.values()) c.destroy();
     charts.clear();
     if (viewer) viewer.dispose();
+    diagnostics.destroy();
     if (frameUrl) URL.revokeObjectURL(frameUrl);
   }
 

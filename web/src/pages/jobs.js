@@ -1,5 +1,6 @@
 // The job list: id, kind, name, state, progress with ETA, created time; filters by state and
-// kind (kept in the URL: #/?state=running&kind=encoder.train); refreshed every 2 s.
+// kind (kept in the URL: #/?state=running&kind=encoder.train); refreshed every 2 s. Two jobs
+// ticked in the id column open side by side in the report (#/report?a=..&b=..).
 
 import { get } from '../api.js';
 import { KNOWN_STATES, estimateEta, normalizeJobList } from '../lib/jobs.js';
@@ -22,6 +23,16 @@ export function mountJobs(root, params) {
       ['id', 'kind', 'name', 'state', 'progress', 'created'].map((c) => h('th', { scope: 'col' }, c)))),
     body);
   const empty = h('div', { className: 'empty', hidden: true });
+  /** ticked job ids, in the order they were ticked (at most two) */
+  const selected = [];
+  const reportBtn = h('button', { type: 'button', id: 'report-selected', className: 'secondary', disabled: true,
+    title: 'tick two jobs to compare their diagnostics', onclick: () => {
+      if (selected.length === 2) location.hash = `#/report?a=${encodeURIComponent(selected[0])}&b=${encodeURIComponent(selected[1])}`;
+    } }, 'Report');
+  const syncReport = () => {
+    reportBtn.disabled = selected.length !== 2;
+    reportBtn.textContent = selected.length === 2 ? `Report ${selected[0]} vs ${selected[1]}` : 'Report';
+  };
 
   root.append(
     h('div', { className: 'page-head' },
@@ -29,7 +40,7 @@ export function mountJobs(root, params) {
       h('div', { className: 'filters' },
         h('label', { htmlFor: 'filter-state' }, 'State'), stateSel,
         h('label', { htmlFor: 'filter-kind' }, 'Kind'), kindSel),
-      h('a', { className: 'button', href: '#/submit' }, 'New job')),
+      h('div', { className: 'actions page-actions' }, reportBtn, h('a', { className: 'button', href: '#/submit' }, 'New job'))),
     table, empty, status);
 
   let timer = 0;
@@ -99,8 +110,21 @@ export function mountJobs(root, params) {
       const eta = estimateEta(j, now);
       const pct = j.fraction === null ? '' : `${Math.round(j.fraction * 100)}%`;
       const link = `#/jobs/${encodeURIComponent(j.id)}`;
+      const tick = h('input', { type: 'checkbox', className: 'select-job', checked: selected.includes(j.id),
+        'aria-label': `select job ${j.id} for the report`, dataset: { jobId: j.id } });
+      tick.addEventListener('change', () => {
+        const at = selected.indexOf(j.id);
+        if (tick.checked && at < 0) selected.push(j.id);
+        if (!tick.checked && at >= 0) selected.splice(at, 1);
+        while (selected.length > 2) {
+          const dropped = selected.shift();
+          const other = body.querySelector(`input.select-job[data-job-id="${CSS.escape(dropped)}"]`);
+          if (other) other.checked = false;
+        }
+        syncReport();
+      });
       return h('tr', { dataset: { jobId: j.id, state: j.state } },
-        h('td', { className: 'mono' }, h('a', { href: link }, j.id)),
+        h('td', { className: 'mono id-cell' }, tick, h('a', { href: link }, j.id)),
         h('td', { className: 'mono' }, j.kind),
         h('td', {}, h('a', { href: link, className: 'job-name' }, j.name || '(unnamed)')),
         h('td', {}, stateBadge(j.state)),
