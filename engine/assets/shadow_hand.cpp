@@ -1,7 +1,10 @@
 #include "engine/assets/shadow_hand.h"
 
+#include <algorithm>
 #include <cctype>
 #include <stdexcept>
+
+#include "engine/assets/mesh_builders.h"
 
 namespace reorient {
 namespace {
@@ -209,6 +212,32 @@ double HandModel::total_mass() const {
 const HandModel& shadow_hand() {
   static const HandModel model = build();
   return model;
+}
+
+std::vector<Mesh> hand_link_meshes(const HandModel& model, int detail) {
+  const int seg = 12 * std::max(1, detail), rings = 4 * std::max(1, detail);
+  const Eigen::Vector3f palm_color(0.28f, 0.29f, 0.32f), finger_color(0.62f, 0.63f, 0.66f);
+  std::vector<Mesh> out;
+  out.reserve(model.links.size());
+  for (const HandLink& l : model.links) {
+    Mesh link;
+    link.default_color = l.chain == HandChain::kPalm ? palm_color : finger_color;
+    for (const HandShape& s : l.shapes) {
+      const Eigen::Vector3f size = s.size.cast<float>();
+      Mesh m;
+      switch (s.type) {
+        case Type::kBox: m = mesh_build::box(2 * size); break;
+        case Type::kCapsule: m = mesh_build::capsule(size[0], -size[1], size[1], rings, seg); break;
+        case Type::kSphere: m = mesh_build::ellipsoid(Eigen::Vector3f::Constant(size[0]), 2 * rings, seg); break;
+        case Type::kCylinder: m = mesh_build::cylinder(size[0], -size[1], size[1], seg); break;
+      }
+      transform(&m, s.rot.toRotationMatrix().cast<float>(), s.pos.cast<float>());
+      m.default_color = link.default_color;
+      append(&link, m);
+    }
+    out.push_back(std::move(link));
+  }
+  return out;
 }
 
 void hand_forward_kinematics(const HandModel& model, const Eigen::Isometry3d& base,

@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include "engine/geometry/mesh.h"
+
 namespace reorient {
 
 /// A collision (and drawing) primitive in its link frame.
@@ -81,6 +83,12 @@ struct HandModel {
 
 /// The right Shadow Hand (built once, immutable).
 const HandModel& shadow_hand();
+
+/// One closed mesh per link (24, in joint order), in the link frame: the link's collision
+/// primitives (boxes, capsules, spheres, cylinders) tessellated, so the renderer draws exactly the
+/// geometry the simulator collides. Palm and wrist are dark grey, fingers and thumb lighter;
+/// `detail` >= 1 scales the tessellation (segments around a capsule = 12 * detail).
+std::vector<Mesh> hand_link_meshes(const HandModel& model, int detail = 1);
 
 /// Forward kinematics: the world pose of every link frame for joint positions q (dim 24, rad)
 /// and the base (forearm) pose. `out` gets 24 isometries.

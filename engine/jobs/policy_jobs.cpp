@@ -2,8 +2,11 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <memory>
 #include <sstream>
 
 #include "engine/core/error.h"
@@ -108,8 +111,37 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
                      std::to_string(meta.value("actor_dim", -1)) + "), this env gives " +
                      spec.actor_layout + " (" + std::to_string(spec.actor_dim) + ")");
     learn::IdentityActorInput input(spec);
-    const auto episodes =
-        learn::run_deterministic_episodes(model, input, env, env_cfg.task.episode_length + 1);
+    // Frames: the viewer is built once per object (its mesh) and only when frames are wanted.
+    std::unique_ptr<SimViewer> viewer;
+    const int video_trials = std::min(cfg.video_trials, spec.num_envs);
+    if (cfg.frame_every > 0 || video_trials > 0) {
+      viewer = SimViewer::create(env.pool().task(), cfg.viewer, ctx);
+      if (viewer && oi == 0) ctx.log("frames: " + viewer->description());
+    }
+    std::vector<int> written(video_trials, 0);
+    const std::string snap_name = "eval_" + object;
+    auto on_step = [&](int t, const std::vector<bool>& done) {
+      if (!viewer) return;
+      if (cfg.frame_every > 0 && t % cfg.frame_every == 0)
+        ctx.snapshot(viewer->snapshot(env.pool().env(0), snap_name, t));
+      if (t % cfg.video_every != 0) return;
+      for (int k = 0; k < video_trials; ++k) {
+        if (done[k] || written[k] >= cfg.video_max_frames) continue;
+        char rel[160];
+        std::snprintf(rel, sizeof rel, "frames/%s/trial_%02d/frame_%04d.png", object.c_str(), k,
+                      t);
+        viewer->write_png(env.pool().env(k), ctx.artifacts_dir() / rel);
+        ++written[k];
+      }
+    };
+    const auto episodes = learn::run_deterministic_episodes(
+        model, input, env, env_cfg.task.episode_length + 1, on_step);
+    for (int k = 0; k < video_trials; ++k) {
+      if (written[k] == 0) continue;
+      char rel[160];
+      std::snprintf(rel, sizeof rel, "frames/%s/trial_%02d", object.c_str(), k);
+      ctx.artifact(rel);
+    }
     int successes = 0, drops = 0, timeouts = 0, faults = 0;
     double steps = 0;
     for (const auto& e : episodes) {
@@ -128,7 +160,19 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
     json r = {{"object", object},         {"trials", static_cast<int>(episodes.size())},
               {"successes", successes},   {"avg_steps_to_reorient", successes ? json(avg) : json()},
               {"drops", drops},           {"timeouts", timeouts},
-              {"faults", faults}};
+              {"faults", faults},
+              {"success_rate", episodes.empty() ? 0.0 : double(successes) / episodes.size()}};
+    if (!written.empty()) {
+      json v = json::array();
+      for (int k = 0; k < video_trials; ++k) {
+        if (written[k] == 0) continue;
+        char rel[160];
+        std::snprintf(rel, sizeof rel, "frames/%s/trial_%02d", object.c_str(), k);
+        v.push_back({{"trial", k}, {"dir", rel}, {"frames", written[k]},
+                     {"outcome", episodes.size() == std::size_t(spec.num_envs) ? episodes[k] : json()}});
+      }
+      r["videos"] = v;
+    }
     results.push_back(r);
     csv << object << ',' << episodes.size() << ',' << successes << ','
         << (successes ? std::to_string(avg) : "") << ',' << drops << ',' << timeouts << ','

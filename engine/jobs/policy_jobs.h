@@ -4,6 +4,12 @@
 //   policy.eval   the paper's protocol (Table 2): `trials` independent trials per object, each one
 //                 episode from reset with one random goal, deterministic actions, ended at the
 //                 first success; successes, average steps to reorient, drops, time-outs.
+//                 Frames (engine/jobs/sim_frames.h): every `frame_every` steps a view of trial
+//                 0 as the kFrame snapshot "eval_<object>", and the first `video_trials` trials
+//                 of each object as PNG sequences artifacts/frames/<object>/trial_<k>/
+//                 frame_<step>.png (every `video_every` policy steps, at most `video_max_frames`
+//                 per trial, from the reset to the step before the trial ended). Without EGL a
+//                 warning is logged and the evaluation runs without frames.
 //   ppo.classic   PPO on the point-mass reach (engine/learn/classic_control.h): a minute-long
 //                 end-to-end check of PPO, the runner, metrics and checkpoints.
 // The `preset` field ("small" | "paper") supplies the defaults of `ppo`; keys given in `ppo`
@@ -15,6 +21,7 @@
 
 #include "engine/core/config.h"
 #include "engine/core/run_context.h"
+#include "engine/jobs/sim_frames.h"
 #include "engine/learn/classic_control.h"
 #include "engine/learn/ppo_config.h"
 #include "engine/sim/env_pool.h"
@@ -48,6 +55,11 @@ struct PolicyEvalJobConfig {
   int trials = 100;      ///< per object (one env per trial)
   EnvPoolConfig env;     ///< task, layout, seed; env.object / num_envs are set per object
   int torch_threads = 1;
+  int frame_every = 30;       ///< policy steps between snapshots of trial 0 (0 = none)
+  int video_trials = 2;       ///< trials per object written as PNG sequences (0 = none)
+  int video_every = 4;        ///< policy steps between PNG frames (4: 15 fps of the 60 Hz task)
+  int video_max_frames = 120; ///< PNG frames per trial at most
+  SimViewerConfig viewer;
 
   template <class V>
   void visit(V& v) {
@@ -57,6 +69,13 @@ struct PolicyEvalJobConfig {
     v("trials", trials, "independent trials per object", Rule().ge(1).le(4096));
     v("env", env, "environment settings (object and num_envs are set per object)");
     v("torch_threads", torch_threads, "libtorch threads", Rule().ge(1).le(256));
+    v("frame_every", frame_every, "policy steps between snapshots of trial 0 (0 = off)",
+      Rule().ge(0));
+    v("video_trials", video_trials, "first trials per object saved as PNG sequences (0 = off)",
+      Rule().ge(0).le(64));
+    v("video_every", video_every, "policy steps between PNG frames", Rule().ge(1));
+    v("video_max_frames", video_max_frames, "PNG frames per trial at most", Rule().ge(1));
+    v("viewer", viewer, "viewer camera of the frames");
   }
 };
 

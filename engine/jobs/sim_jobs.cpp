@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <memory>
 
 #include "engine/core/rng.h"
 #include "engine/jobs/registry.h"
@@ -78,6 +79,22 @@ void run_sim_rollout(const SimRolloutConfig& cfg, RunContext& ctx) {
           (cfg.randomization ? "on" : "off"));
   ActionSource source(cfg, pool.num_envs(), pool.num_actions(), task.dt * task.decimation);
   pool.reset();
+  std::unique_ptr<SimViewer> viewer;
+  if (cfg.frame_every > 0) {
+    viewer = SimViewer::create(pool.task(), cfg.viewer, ctx);
+    if (viewer) ctx.log("frames of env 0 every " + std::to_string(cfg.frame_every) +
+                        " steps (" + viewer->description() + ")");
+  }
+  long frames = 0;
+  double frame_s = 0;
+  auto publish_frame = [&](long step) {
+    if (!viewer) return;
+    const auto f0 = Clock::now();
+    ctx.snapshot(viewer->snapshot(pool.env(0), "sim_env0", step));
+    frame_s += std::chrono::duration<double>(Clock::now() - f0).count();
+    ++frames;
+  };
+  publish_frame(0);
   Tally total, batch;
   double stepping_s = 0, batch_s = 0;
   long done = 0;
@@ -96,6 +113,7 @@ void run_sim_rollout(const SimRolloutConfig& cfg, RunContext& ctx) {
     total.add(s);
     batch.add(s);
     done = step + 1;
+    if (viewer && done % cfg.frame_every == 0) publish_frame(done);
     if (done % cfg.log_every == 0 || done == cfg.steps) {
       ctx.metric(done, "mean_reward", batch.reward / double(batch.env_steps));
       ctx.metric(done, "episodes", double(batch.episodes));
@@ -138,6 +156,8 @@ void run_sim_rollout(const SimRolloutConfig& cfg, RunContext& ctx) {
   summary["drop_rate"] = total.episodes ? double(total.drops) / total.episodes : 0.0;
   summary["faults"] = pool.faults();
   summary["consecutive_successes"] = pool.consecutive_successes();
+  summary["frames"] = frames;
+  summary["frame_seconds"] = frame_s;
   summary["us_per_env_step"] = {{"collision", 1e6 * tm.collision / policy},
                                 {"solver", 1e6 * tm.solver / policy},
                                 {"observation", 1e6 * tm.observation / policy},

@@ -8,6 +8,9 @@
 //   mean_reward (per env step), episodes (ended in the batch), episode_length and
 //   episode_successes (means over those episodes, when any), drops, faults,
 //   consecutive_successes (IsaacLab's running metric), env_steps_per_s.
+// Frames: every `frame_every` policy steps (and at step 0) a rendered view of env 0 (hand,
+// object, goal marker; engine/jobs/sim_frames.h) is published as the kFrame snapshot "sim_env0";
+// 0 turns frames off. Without EGL the job logs a warning and runs without frames.
 #pragma once
 
 #include <cstdint>
@@ -16,6 +19,7 @@
 #include "engine/assets/objects.h"
 #include "engine/core/config.h"
 #include "engine/core/run_context.h"
+#include "engine/jobs/sim_frames.h"
 
 namespace reorient {
 
@@ -33,6 +37,8 @@ struct SimRolloutConfig {
   bool randomization = false;  ///< the paper's preset (engine/sim/task_config.h) when on
   int episode_length = 600;    ///< policy steps before time-out
   int log_every = 50;          ///< policy steps per metric batch
+  int frame_every = 60;        ///< policy steps between viewer frames of env 0 (0 = none)
+  SimViewerConfig viewer;
 
   template <class V>
   void visit(V& v) {
@@ -49,6 +55,9 @@ struct SimRolloutConfig {
     v("randomization", randomization, "domain randomisation (the paper's preset)");
     v("episode_length", episode_length, "policy steps per episode", Rule().ge(1));
     v("log_every", log_every, "policy steps per metric batch", Rule().ge(1));
+    v("frame_every", frame_every, "policy steps between viewer frames of env 0 (0 = off)",
+      Rule().ge(0));
+    v("viewer", viewer, "viewer camera of the frames");
   }
 };
 

@@ -6,6 +6,7 @@ json episode_json(const FinishedEpisode& e, double consecutive_successes) {
   return json{{"return", e.ret},
               {"length", e.length},
               {"successes", e.successes},
+              {"success", e.successes > 0},
               {"consecutive_successes", consecutive_successes},
               {"dropped", e.dropped},
               {"fault", e.fault}};

@@ -3,8 +3,9 @@
 // critic_obs (E, 190); reward (E) float32; terminated / truncated (E) bool.
 //
 // VecStep::finished holds one object per ended episode, in env order (the order of the done
-// flags): {"return", "length", "successes", "consecutive_successes" (the pool's running metric
-// after this step), "dropped", "fault"}. No ResumableEnv: Bullet's contact caches are not
+// flags): {"return", "length", "successes", "success" (at least one goal reached: the runner
+// logs its rate as success_rate), "consecutive_successes" (the pool's running metric after this
+// step), "dropped", "fault"}. No ResumableEnv: Bullet's contact caches are not
 // serialised, so a resumed PPO run resets the envs.
 #pragma once
 

@@ -263,13 +263,15 @@ ActorCritic load_policy(const std::filesystem::path& path, json* meta) {
   return model;
 }
 
-std::vector<json> run_deterministic_episodes(ActorCritic model, ActorInput& input, VecEnv& env,
-                                             int max_steps) {
+std::vector<json> run_deterministic_episodes(
+    ActorCritic model, ActorInput& input, VecEnv& env, int max_steps,
+    const std::function<void(int t, const std::vector<bool>& done)>& on_step) {
   const int n = env.spec().num_envs;
   std::vector<json> first(n);
   std::vector<bool> done(n, false);
   int remaining = n;
   VecStep step = env.reset();
+  if (on_step) on_step(0, done);
   for (int t = 0; t < max_steps && remaining > 0; ++t) {
     const auto actions = model->act_inference(input.features(step));
     step = env.step(actions);
@@ -289,6 +291,7 @@ std::vector<json> run_deterministic_episodes(ActorCritic model, ActorInput& inpu
     }
     if (k != step.finished.size())
       throw RunError("environment reported more finished episodes than done flags");
+    if (on_step) on_step(t + 1, done);
   }
   std::vector<json> out;
   for (int e = 0; e < n; ++e)

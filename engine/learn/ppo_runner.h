@@ -97,8 +97,11 @@ ActorCritic load_policy(const std::filesystem::path& path, json* meta = nullptr)
 /// Deterministic evaluation (actions = policy mean): steps `env` from reset() until every env
 /// finished one episode (or max_steps) and returns those first episodes' `finished` entries,
 /// one per env. Assumes the env lists VecStep::finished in ascending env order (RunError when
-/// the count disagrees with the done flags).
-std::vector<json> run_deterministic_episodes(ActorCritic model, ActorInput& input, VecEnv& env,
-                                             int max_steps);
+/// the count disagrees with the done flags). `on_step` (optional) is called after the reset
+/// with t = 0 and after every step with t = steps taken; done[e] is true once env e's first
+/// episode ended (the env then already shows its next episode).
+std::vector<json> run_deterministic_episodes(
+    ActorCritic model, ActorInput& input, VecEnv& env, int max_steps,
+    const std::function<void(int t, const std::vector<bool>& done)>& on_step = {});
 
 }  // namespace reorient::learn

@@ -17,8 +17,6 @@ constexpr double kPi = 3.14159265358979323846;
 
 // Palm point under the object's spawn position (palm frame): centre of the flat palm face.
 const Vector3d kPalmSpawnPoint(0.005, -0.012, 0.055);
-// Spawn height above that point (IsaacLab drops the object 4 cm onto the palm).
-constexpr double kSpawnHeight = 0.07;
 
 // IsaacLab's orientation scheme Rx(pi u0) Ry(pi u1), u ~ U(-1, 1).
 Quaterniond isaaclab_rotation(Rng& rng) {
@@ -76,6 +74,8 @@ void TaskConfig::validate(const std::string& path) const {
     for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
     throw ConfigError(path + ".object", "unknown object \"" + object + "\"; valid: " + valid);
   }
+  if (goal_angle[0] > goal_angle[1])
+    throw ConfigError(path + ".goal_angle", "range must have lo <= hi");
   randomization.validate(path + ".randomization");
 }
 
@@ -92,7 +92,7 @@ ReorientTask::ReorientTask(const TaskConfig& config)
   r_palm << -1, 0, 0, 0, 0, -1, 0, -1, 0;
   const Eigen::Matrix3d roll =
       Eigen::AngleAxisd(config_.palm_roll, Vector3d::UnitY()).toRotationMatrix();
-  const Vector3d surface = p_default_ - Vector3d(0, 0, kSpawnHeight);
+  const Vector3d surface = p_default_ - Vector3d(0, 0, config_.spawn_height);
   Eigen::Isometry3d palm = Eigen::Isometry3d::Identity();
   palm.linear() = roll * r_palm;
   palm.translation() = surface - palm.linear() * kPalmSpawnPoint;
@@ -129,8 +129,21 @@ ReorientTask::RewardTerms ReorientTask::reward(const Vector3d& p, const Quaterni
   return t;
 }
 
-Quaterniond ReorientTask::sample_goal(Rng& rng) const {
-  return config_.goal_sampling == "uniform" ? so3::random_uniform(rng) : isaaclab_rotation(rng);
+Quaterniond ReorientTask::sample_goal(Rng& rng, const Quaterniond& current) const {
+  if (config_.goal_sampling == "uniform") return so3::random_uniform(rng);
+  if (config_.goal_sampling == "isaaclab") return isaaclab_rotation(rng);
+  // "relative"
+  const double theta = uniform(rng, config_.goal_angle);
+  Vector3d axis;
+  if (config_.goal_axis == "random") {
+    axis = so3::random_axis(rng);
+  } else {
+    axis = config_.goal_axis == "x" ? Vector3d::UnitX()
+           : config_.goal_axis == "y" ? Vector3d::UnitY()
+                                      : Vector3d::UnitZ();
+    if (rng.uniform(0, 1) < 0.5) axis = -axis;
+  }
+  return (Quaterniond(Eigen::AngleAxisd(theta, axis)) * current.normalized()).normalized();
 }
 
 EnvData::EnvData(const ReorientTask& task, std::uint64_t seed)
@@ -177,12 +190,12 @@ void EnvData::reset(const ReorientTask& task) {
   prev_targets_ = cur_targets_ = q;
   world_->set_targets(cur_targets_);
   actions_.setZero();
-  goal_ = task.sample_goal(rng_);
+  goal_ = task.sample_goal(rng_, rot);
   episode_steps_ = 0;
   successes_ = 0;
   // Per-episode randomisation.
   const RandomizationConfig& dr = c.randomization;
-  world_->set_friction(uniform(rng_, dr.friction));
+  world_->set_friction(c.friction * uniform(rng_, dr.friction));
   for (int j = 0; j < n; ++j)
     world_->set_gain_scale(j, log_uniform(rng_, dr.stiffness_scale),
                            log_uniform(rng_, dr.damping_scale));
@@ -225,7 +238,7 @@ StepInfo EnvData::step(const ReorientTask& task, const float* action) {
   info.success = t.success;
   if (t.success) {
     ++successes_;
-    goal_ = task.sample_goal(rng_);
+    goal_ = task.sample_goal(rng_, world_->object_rotation());
     if (c.max_consecutive_success > 0) episode_steps_ = 0;
   }
   const bool finite = world_->object_position().allFinite() &&

@@ -7,7 +7,8 @@
 //   d = ||p - p_ref||, d_R = geodesic(q_obj, q_goal);
 //   reward = dist_scale d + rot_scale / (d_R + rot_eps) + action_scale ||a||^2
 //            + bonus [d_R <= beta] + fall_penalty [d >= fall_dist];
-//   on success: goal re-sampled, successes += 1, the time-out counter restarts;
+//   on success: goal re-sampled ("relative" goals: from the object's orientation then),
+//   successes += 1, the time-out counter restarts (with a success cap);
 //   terminated = d >= fall_dist; truncated = steps >= episode_length or successes >= cap.
 // Reset: object at the default position + U(-noise, noise)^3, orientation per config; hand at
 // default + IsaacLab's joint noise (clamped to the limits, distal joints equal to J2).
@@ -49,7 +50,10 @@ class ReorientTask {
   };
   RewardTerms reward(const Eigen::Vector3d& p, const Eigen::Quaterniond& q_obj,
                      const Eigen::Quaterniond& q_goal, const Eigen::VectorXf& action) const;
-  Eigen::Quaterniond sample_goal(Rng& rng) const;
+  /// A goal orientation; `current` (the object's orientation now) is what "relative" goals
+  /// rotate from.
+  Eigen::Quaterniond sample_goal(Rng& rng,
+                                 const Eigen::Quaterniond& current = Eigen::Quaterniond::Identity()) const;
 
  private:
   TaskConfig config_;

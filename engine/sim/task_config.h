@@ -16,7 +16,9 @@ namespace reorient {
 struct RandomizationConfig {
   std::array<double, 2> object_scale{1.0, 1.0};       ///< uniform factor
   std::array<double, 2> object_mass_scale{1.0, 1.0};  ///< uniform factor
-  std::array<double, 2> friction{1.0, 1.0};           ///< uniform, absolute
+  /// Uniform factor on TaskConfig::friction (the paper's U(0.7, 1.3) with the default friction
+  /// 1.0 is IsaacLab's absolute range).
+  std::array<double, 2> friction{1.0, 1.0};
   std::array<double, 2> stiffness_scale{1.0, 1.0};    ///< log-uniform factor per joint
   std::array<double, 2> damping_scale{1.0, 1.0};      ///< log-uniform factor per joint
   double action_noise_std = 0.0;  ///< Gaussian per step, added to the [-1, 1] action
@@ -28,7 +30,8 @@ struct RandomizationConfig {
   void visit(V& v) {
     v("object_scale", object_scale, "object scale factor range", Rule().gt(0));
     v("object_mass_scale", object_mass_scale, "object mass factor range", Rule().gt(0));
-    v("friction", friction, "friction coefficient range (hand and object)", Rule().ge(0));
+    v("friction", friction, "friction factor range (hand and object; times task.friction)",
+      Rule().ge(0));
     v("stiffness_scale", stiffness_scale, "joint stiffness factor range (log-uniform)",
       Rule().gt(0));
     v("damping_scale", damping_scale, "joint damping factor range (log-uniform)", Rule().gt(0));
@@ -66,12 +69,20 @@ struct TaskConfig {
   double av_factor = 0.1;           ///< running average of the consecutive-successes metric
   double vel_obs_scale = 0.2;
   double force_torque_obs_scale = 10.0;
-  std::string goal_sampling = "isaaclab";      ///< "isaaclab" (Rx(pi u) Ry(pi u)) | "uniform"
+  /// "isaaclab" (Rx(pi u) Ry(pi u)) | "uniform" (on SO(3)) | "relative": R(axis, theta) applied
+  /// (in the world frame) to the object's orientation when the goal is drawn (at reset: its spawn
+  /// orientation; after a success: where it is then), theta ~ U(goal_angle), axis per goal_axis.
+  std::string goal_sampling = "isaaclab";
+  std::string goal_axis = "random";             ///< "relative": "random" | "x" | "y" | "z" (world)
+  std::array<double, 2> goal_angle{0.0, 3.14159265358979};  ///< "relative": theta range (rad)
   std::string object_reset_rotation = "isaaclab";  ///< "isaaclab" | "uniform" | "identity"
   std::array<double, 3> object_default_pos{0.0, -0.39, 0.6};  ///< m, env frame
+  /// Height of the spawn point above the palm's surface point under it (m): the hand is placed
+  /// so. 0.07 drops the 57 mm cube ~4 cm onto the palm, as IsaacLab (spawn 4 cm above p_ref).
+  double spawn_height = 0.07;
   double palm_roll = 0.0;       ///< rad about the hand's long axis (0: palm up)
   int solver_iterations = 20;   ///< Bullet solver iterations (the multibody chain needs ~20)
-  double friction = 1.0;
+  double friction = 1.0;        ///< hand and object (Bullet multiplies the two: 1.0 -> 1.0)
   RandomizationConfig randomization;
 
   template <class V>
@@ -101,10 +112,17 @@ struct TaskConfig {
     v("force_torque_obs_scale", force_torque_obs_scale, "scale of fingertip wrenches",
       Rule().gt(0));
     v("goal_sampling", goal_sampling, "goal orientation distribution",
-      Rule().one_of({"isaaclab", "uniform"}));
+      Rule().one_of({"isaaclab", "uniform", "relative"}));
+    v("goal_axis", goal_axis,
+      "relative goals: rotation axis (world; z = palm normal), random sign; random = uniform",
+      Rule().one_of({"random", "x", "y", "z"}));
+    v("goal_angle", goal_angle, "relative goals: rotation angle range [lo, hi] (rad)",
+      Rule().ge(0).le(3.14159265358979));
     v("object_reset_rotation", object_reset_rotation, "object orientation at reset",
       Rule().one_of({"isaaclab", "uniform", "identity"}));
     v("object_default_pos", object_default_pos, "object spawn position (m)");
+    v("spawn_height", spawn_height, "spawn point height above the palm surface (m)",
+      Rule().gt(0).le(0.5));
     v("palm_roll", palm_roll, "hand roll about its long axis (rad)");
     v("solver_iterations", solver_iterations, "Bullet solver iterations", Rule().ge(1).le(200));
     v("friction", friction, "friction coefficient", Rule().ge(0));

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "engine/jobs/registry.h"
 #include "engine/learn/checkpoint.h"
@@ -20,14 +23,20 @@ class MemoryContext : public RunContext {
   }
   void metric(std::int64_t, std::string_view name, double) override { names.emplace_back(name); }
   void progress(double, std::string_view) override {}
-  void log(std::string_view) override {}
-  void snapshot(const Snapshot&) override {}
+  void log(std::string_view l) override { logs.emplace_back(l); }
+  void snapshot(const Snapshot& s) override { snapshots.push_back(s); }
   void artifact(const std::string& f) override { artifacts.push_back(f); }
   void summary(const json& s) override { summary_json = s; }
   bool should_stop() const override { return false; }
   fs::path artifacts_dir() const override { return dir_; }
-  std::vector<std::string> names, artifacts;
+  std::vector<std::string> names, artifacts, logs;
+  std::vector<Snapshot> snapshots;
   json summary_json;
+  bool logged(const std::string& what) const {
+    for (const auto& l : logs)
+      if (l.find(what) != std::string::npos) return true;
+    return false;
+  }
 
  private:
   fs::path dir_;
@@ -98,7 +107,13 @@ TEST(PolicyJobs, TeacherTrainsAndEvaluatesOnTheHand) {
 
   const JobSpec eval = r.validate(
       {{"kind", "policy.eval"},
-       {"config", {{"checkpoint", ckpt.string()}, {"trials", 3}, {"env", env}}}});
+       {"config", {{"checkpoint", ckpt.string()},
+                   {"trials", 3},
+                   {"env", env},
+                   {"frame_every", 5},
+                   {"video_trials", 1},
+                   {"video_every", 3},
+                   {"viewer", {{"width", 96}, {"height", 72}}}}}});
   MemoryContext ectx(fs::temp_directory_path() / "reorient_policy_eval_job");
   r.find("policy.eval")->run(eval.config, ectx);
   const json& obj = ectx.summary_json["objects"][0];
@@ -107,6 +122,29 @@ TEST(PolicyJobs, TeacherTrainsAndEvaluatesOnTheHand) {
                 obj["faults"].get<int>(),
             3);
   EXPECT_TRUE(fs::exists(ectx.artifacts_dir() / "policy_eval.csv"));
+
+  // Frames: snapshots of trial 0 and a PNG sequence of the first trial.
+  if (ectx.logged("frames disabled")) GTEST_SKIP() << "no EGL on this machine";
+  ASSERT_FALSE(ectx.snapshots.empty());
+  EXPECT_EQ(ectx.snapshots[0].name, "eval_rubiks_cube");
+  EXPECT_EQ(ectx.snapshots[0].kind, Snapshot::Kind::kFrame);
+  const fs::path seq = ectx.artifacts_dir() / "frames" / "rubiks_cube" / "trial_00";
+  ASSERT_TRUE(fs::exists(seq / "frame_0000.png"));
+  EXPECT_NE(std::find(ectx.artifacts.begin(), ectx.artifacts.end(), "frames/rubiks_cube/trial_00"),
+            ectx.artifacts.end());
+  int frames = 0;
+  for (const auto& f : fs::directory_iterator(seq)) {
+    ++frames;
+    const cv::Mat img = cv::imread(f.path().string(), cv::IMREAD_COLOR);
+    ASSERT_EQ(img.cols, 96);
+    ASSERT_EQ(img.rows, 72);
+    cv::Scalar mean, stddev;
+    cv::meanStdDev(img, mean, stddev);
+    EXPECT_GT(stddev[0] + stddev[1] + stddev[2], 15.0) << f.path();  // not a blank image
+  }
+  EXPECT_GE(frames, 2);
+  EXPECT_LE(frames, 5);  // steps 0, 3, 6, 9, 12 at most (episodes of 12 steps)
+  EXPECT_EQ(obj["videos"][0]["frames"], frames);
 }
 
 }  // namespace

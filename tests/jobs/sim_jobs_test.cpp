@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <opencv2/imgcodecs.hpp>
 
 #include "engine/jobs/registry.h"
 #include "engine/jobs/sim_vec_env.h"
@@ -23,8 +25,8 @@ class MemoryContext : public RunContext {
     metrics[std::string(name)].push_back({step, value});
   }
   void progress(double f, std::string_view) override { last_progress = f; }
-  void log(std::string_view) override {}
-  void snapshot(const Snapshot&) override {}
+  void log(std::string_view l) override { logs.emplace_back(l); }
+  void snapshot(const Snapshot& snap) override { snapshots.push_back(snap); }
   void artifact(const std::string&) override {}
   void summary(const json& s) override { summary_json = s; }
   bool should_stop() const override { return false; }
@@ -33,6 +35,13 @@ class MemoryContext : public RunContext {
   std::map<std::string, std::vector<std::pair<std::int64_t, double>>> metrics;
   json summary_json;
   double last_progress = 0;
+  std::vector<std::string> logs;
+  std::vector<Snapshot> snapshots;
+  bool logged(const std::string& what) const {
+    for (const auto& l : logs)
+      if (l.find(what) != std::string::npos) return true;
+    return false;
+  }
 
  private:
   fs::path dir_;
@@ -46,7 +55,22 @@ SimRolloutConfig tiny() {
   c.log_every = 10;
   c.seed = 5;
   c.threads = 2;
+  c.frame_every = 0;
   return c;
+}
+
+// Fraction of pixels that differ from the renderer's background by more than 30 levels.
+double foreground_fraction(const cv::Mat& bgr) {
+  const cv::Vec3b bg(245, 240, 237);  // FrameStyle::background (0.93, 0.94, 0.96) in BGR
+  int fg = 0;
+  for (int y = 0; y < bgr.rows; ++y)
+    for (int x = 0; x < bgr.cols; ++x) {
+      const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x);
+      int d = 0;
+      for (int k = 0; k < 3; ++k) d = std::max(d, std::abs(int(p[k]) - int(bg[k])));
+      fg += d > 30;
+    }
+  return double(fg) / double(bgr.total());
 }
 
 TEST(SimRollout, StreamsBatchesAndWritesTheSummary) {
@@ -71,6 +95,51 @@ TEST(SimRollout, StreamsBatchesAndWritesTheSummary) {
   EXPECT_EQ(s["faults"], 0);
   EXPECT_GT(s["us_per_env_step"]["solver"].get<double>(), 0);
   EXPECT_EQ(ctx.last_progress, 1.0);
+}
+
+TEST(SimRollout, PublishesRenderedFramesOfTheScene) {
+  SimRolloutConfig c = tiny();
+  c.num_envs = 1;
+  c.steps = 20;
+  c.frame_every = 10;
+  c.viewer.width = 160;
+  c.viewer.height = 120;
+  c.viewer.format = "png";
+  MemoryContext ctx;
+  run_sim_rollout(c, ctx);
+  if (ctx.logged("frames disabled")) GTEST_SKIP() << "no EGL on this machine";
+  ASSERT_EQ(ctx.snapshots.size(), 3u);  // steps 0, 10, 20
+  EXPECT_EQ(ctx.summary_json["frames"], 3);
+  for (std::size_t i = 0; i < ctx.snapshots.size(); ++i) {
+    const Snapshot& s = ctx.snapshots[i];
+    EXPECT_EQ(s.kind, Snapshot::Kind::kFrame);
+    EXPECT_EQ(s.name, "sim_env0");
+    EXPECT_EQ(s.mime, "image/png");
+    EXPECT_EQ(s.step, std::int64_t(10 * i));
+    const cv::Mat img =
+        cv::imdecode(std::vector<uchar>(s.bytes.begin(), s.bytes.end()), cv::IMREAD_COLOR);
+    ASSERT_EQ(img.cols, 160);
+    ASSERT_EQ(img.rows, 120);
+    // Hand and object cover a good part of the view, but not all of it.
+    const double fg = foreground_fraction(img);
+    EXPECT_GT(fg, 0.05) << "frame " << i;
+    EXPECT_LT(fg, 0.9) << "frame " << i;
+  }
+}
+
+TEST(SimRollout, WithoutEglFramesAreSkippedWithAWarning) {
+  SimRolloutConfig c = tiny();
+  c.num_envs = 1;
+  c.steps = 4;
+  c.frame_every = 2;
+  setenv("REORIENT_EGL_PLATFORM", "not-a-platform", 1);
+  MemoryContext ctx;
+  run_sim_rollout(c, ctx);
+  unsetenv("REORIENT_EGL_PLATFORM");
+  EXPECT_TRUE(ctx.logged("warning: frames disabled"));
+  EXPECT_TRUE(ctx.snapshots.empty());
+  EXPECT_EQ(ctx.summary_json["frames"], 0);
+  EXPECT_EQ(ctx.summary_json["env_steps"], 4);
 }
 
 TEST(SimRollout, SameSeedSameNumbersAndActionsMatter) {

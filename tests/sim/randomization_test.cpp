@@ -5,29 +5,13 @@
 #include <cmath>
 
 #include "engine/sim/reorient_env.h"
+#include "tests/sim/sim_test_util.h"
 
 namespace reorient {
 namespace {
 
-// Actions holding every joint at 0 (the open hand).
-std::vector<float> hold_zero(const ReorientTask& task) {
-  std::vector<float> a(task.num_actions());
-  for (int i = 0; i < task.num_actions(); ++i) {
-    const double lo = task.action_lower()[i], hi = task.action_upper()[i];
-    a[i] = float(2 * (0 - lo) / (hi - lo) - 1);
-  }
-  return a;
-}
-
-TaskConfig quiet_config() {
-  TaskConfig c;
-  c.reset_dof_pos_noise = 0;
-  c.reset_position_noise = 0;
-  c.object_reset_rotation = "identity";
-  c.max_consecutive_success = 0;
-  c.success_tolerance = 1e-6;
-  return c;
-}
+using sim_test::hold_zero;
+using sim_test::resting_config;
 
 // Steps holding the open hand; returns the object position.
 Eigen::Vector3d settle(const ReorientTask& task, EnvData* env, int steps) {
@@ -37,7 +21,7 @@ Eigen::Vector3d settle(const ReorientTask& task, EnvData* env, int steps) {
 }
 
 TEST(Randomization, ObjectScaleIsDrawnPerEnvAndChangesTheShape) {
-  TaskConfig c = quiet_config();
+  TaskConfig c = resting_config();
   c.randomization.object_scale = {0.9, 1.1};
   ReorientTask task(c);
   EnvData a(task, 1), b(task, 2);
@@ -47,9 +31,9 @@ TEST(Randomization, ObjectScaleIsDrawnPerEnvAndChangesTheShape) {
     EXPECT_LE(e->object_scale(), 1.1);
   }
   // A cube 1.3x larger rests 0.3 half-widths higher on the palm.
-  TaskConfig big = quiet_config();
+  TaskConfig big = resting_config();
   big.randomization.object_scale = {1.3, 1.3};
-  ReorientTask task1(quiet_config()), task2(big);
+  ReorientTask task1(resting_config()), task2(big);
   EnvData e1(task1, 3), e2(task2, 3);
   EXPECT_EQ(e2.object_scale(), 1.3);
   const double z1 = settle(task1, &e1, 60).z(), z2 = settle(task2, &e2, 60).z();
@@ -60,7 +44,7 @@ TEST(Randomization, ObjectScaleIsDrawnPerEnvAndChangesTheShape) {
 
 TEST(Randomization, ObjectMassScalesTheWeightTheHandCarries) {
   for (double scale : {0.5, 1.5}) {
-    TaskConfig c = quiet_config();
+    TaskConfig c = resting_config();
     c.randomization.object_mass_scale = {scale, scale};
     ReorientTask task(c);
     EnvData env(task, 4);
@@ -79,7 +63,7 @@ TEST(Randomization, FrictionDecidesWhetherTheObjectSlidesOnThePalm) {
   double slide[2];
   const double frictions[2] = {0.2, 1.3};
   for (int k = 0; k < 2; ++k) {
-    TaskConfig c = quiet_config();
+    TaskConfig c = resting_config();
     c.randomization.friction = {frictions[k], frictions[k]};
     ReorientTask task(c);
     EnvData env(task, 5);
@@ -90,11 +74,19 @@ TEST(Randomization, FrictionDecidesWhetherTheObjectSlidesOnThePalm) {
   EXPECT_GT(slide[0], 0.01) << "friction 0.2 (combined 0.04): " << slide[0];
   EXPECT_LT(slide[1], 0.004) << "friction 1.3 (combined 1.69): " << slide[1];
   EXPECT_GT(slide[0], 4 * slide[1]);
+  // The range is a factor on the task's friction: task.friction 0.2 without randomisation is
+  // the same world (regression: a reset used to overwrite task.friction with the range's 1.0).
+  TaskConfig c = resting_config();
+  c.friction = 0.2;
+  ReorientTask task(c);
+  EnvData env(task, 5);
+  const Eigen::Vector3d p0 = settle(task, &env, 20);
+  EXPECT_NEAR((settle(task, &env, 60) - p0).norm(), slide[0], 1e-9);
 }
 
 // Joint 'j' error after `steps` physics steps toward a 0.5 rad step in its target (no object).
 double step_response_error(const RandomizationConfig& dr, int steps) {
-  TaskConfig c = quiet_config();
+  TaskConfig c = resting_config();
   c.randomization = dr;
   ReorientTask task(c);
   EnvData env(task, 6);
@@ -132,7 +124,7 @@ double applied_action(const ReorientTask& task, const EnvData& env, int i) {
 }
 
 TEST(Randomization, ActionNoiseAndBiasPerturbTheTargets) {
-  TaskConfig c = quiet_config();
+  TaskConfig c = resting_config();
   c.randomization.action_noise_std = 0.05;
   ReorientTask task(c);
   EnvData env(task, 7);
@@ -151,7 +143,7 @@ TEST(Randomization, ActionNoiseAndBiasPerturbTheTargets) {
   EXPECT_NEAR(mean, 0.0, 0.01);
 
   // Bias: constant within an episode, re-drawn at reset.
-  TaskConfig b = quiet_config();
+  TaskConfig b = resting_config();
   b.randomization.action_bias_std = 0.05;
   ReorientTask btask(b);
   EnvData benv(btask, 8);
@@ -166,7 +158,7 @@ TEST(Randomization, ActionNoiseAndBiasPerturbTheTargets) {
 }
 
 TEST(Randomization, ObservationNoiseOnlyOnTheActor) {
-  TaskConfig c = quiet_config();
+  TaskConfig c = resting_config();
   c.randomization.obs_noise_std = 0.01;
   ReorientTask task(c);
   EnvData env(task, 9);
@@ -182,7 +174,7 @@ TEST(Randomization, ObservationNoiseOnlyOnTheActor) {
   EXPECT_EQ(clean, again);  // noise-free reads are untouched by the noisy one
 
   // Bias: the same offset on every read of one episode.
-  TaskConfig b = quiet_config();
+  TaskConfig b = resting_config();
   b.randomization.obs_bias_std = 0.01;
   ReorientTask btask(b);
   EnvData benv(btask, 10);
@@ -195,7 +187,7 @@ TEST(Randomization, ObservationNoiseOnlyOnTheActor) {
 }
 
 TEST(Randomization, PaperPresetIsValidAndDrawsWithinRanges) {
-  TaskConfig c = quiet_config();
+  TaskConfig c = resting_config();
   c.randomization = paper_randomization();
   ReorientTask task(c);
   for (int seed = 0; seed < 4; ++seed) {

@@ -4,30 +4,15 @@
 
 #include <chrono>
 
+#include "engine/core/error.h"
 #include "engine/geometry/so3.h"
+#include "tests/sim/sim_test_util.h"
 
 namespace reorient {
 namespace {
 
-// Actions that hold the joints at 0 (the neutral, open hand).
-std::vector<float> hold_zero(const ReorientTask& task) {
-  std::vector<float> a(task.num_actions());
-  for (int i = 0; i < task.num_actions(); ++i) {
-    const double lo = task.action_lower()[i], hi = task.action_upper()[i];
-    a[i] = float(2 * (0 - lo) / (hi - lo) - 1);
-  }
-  return a;
-}
-
-TaskConfig resting_config() {
-  TaskConfig c;
-  c.reset_dof_pos_noise = 0;
-  c.reset_position_noise = 0;
-  c.object_reset_rotation = "identity";
-  c.max_consecutive_success = 0;
-  c.success_tolerance = 1e-6;  // no goal resets during the test
-  return c;
-}
+using sim_test::hold_zero;
+using sim_test::resting_config;
 
 TEST(ReorientEnv, ObjectRestingOnThePalmStaysWithin5mmFor2s) {
   ReorientTask task(resting_config());
@@ -55,6 +40,27 @@ TEST(ReorientEnv, SidewaysHandDropsTheObjectAndTheEpisodeTerminates) {
   for (int s = 0; s < 120 && !terminated; ++s) terminated = env.step(task, a.data()).terminated;
   EXPECT_TRUE(terminated);
   EXPECT_GE((env.world().object_position() - task.p_ref()).norm(), c.fall_dist);
+}
+
+TEST(ReorientEnv, CubeSetDownOnAPalmTilted17DegreesStays) {
+  // Spawned 1.5 mm above the palm (no drop), the cube rests on a palm rolled 0.3 rad with the
+  // default friction: contact holds it (with the default 4 cm drop the impact can spin it over
+  // the thumb base and off the hand whatever the friction: rolling, not sliding).
+  TaskConfig c = resting_config();
+  c.palm_roll = 0.3;
+  c.spawn_height = 0.031;
+  ReorientTask task(c);
+  EnvData env(task, 1);
+  const auto a = hold_zero(task);
+  for (int s = 0; s < 60; ++s) ASSERT_FALSE(env.step(task, a.data()).terminated) << s;
+  const Eigen::Vector3d settled = env.world().object_position();
+  double drift = 0;
+  for (int s = 0; s < 120; ++s) {
+    ASSERT_FALSE(env.step(task, a.data()).terminated) << s;
+    drift = std::max(drift, (env.world().object_position() - settled).norm());
+  }
+  EXPECT_LT(drift, 0.005);
+  EXPECT_GT(env.world().object_contacts(), 0);
 }
 
 TEST(ReorientEnv, RandomActionsKeepLimitsFiniteAndBounded) {
@@ -133,6 +139,44 @@ TEST(ReorientEnv, RewardSuccessGoalResamplingTimeoutAndTermination) {
   EXPECT_TRUE(s.terminated);
   EXPECT_EQ(env.episode_steps(), 0);  // auto-reset
   EXPECT_LT((env.world().object_position() - task.default_object_pos()).norm(), 0.05);
+}
+
+TEST(ReorientEnv, RelativeGoalsLieInTheirAngleRangeAboutTheirAxis) {
+  TaskConfig c = resting_config();
+  c.goal_sampling = "relative";
+  c.goal_angle = {0.4, 0.8};
+  ReorientTask task(c);
+  Rng rng(11);
+  const Eigen::Quaterniond from(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()));
+  for (int i = 0; i < 200; ++i) {
+    const double d = so3::geodesic(from, task.sample_goal(rng, from));
+    ASSERT_GE(d, 0.4 - 1e-9);
+    ASSERT_LE(d, 0.8 + 1e-9);
+  }
+  // About the world z axis only: the relative rotation's axis is +-z.
+  TaskConfig cz = c;
+  cz.goal_axis = "z";
+  ReorientTask task_z(cz);
+  int negative = 0;
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Quaterniond g = task_z.sample_goal(rng, from);
+    Eigen::Vector3d axis;
+    double angle;
+    so3::to_axis_angle(g * from.conjugate(), &axis, &angle);
+    ASSERT_NEAR(std::abs(axis.z()), 1.0, 1e-9);
+    negative += axis.z() < 0;
+  }
+  EXPECT_GT(negative, 20);
+  EXPECT_LT(negative, 80);
+  // At reset the goal is drawn relative to the spawn orientation (identity here).
+  EnvData env(task, 3);
+  const double d = so3::geodesic(Eigen::Quaterniond::Identity(), env.goal());
+  EXPECT_GE(d, 0.4 - 1e-9);
+  EXPECT_LE(d, 0.8 + 1e-9);
+  // The range is validated.
+  TaskConfig bad = c;
+  bad.goal_angle = {1.0, 0.5};
+  EXPECT_THROW(ReorientTask{bad}, ConfigError);
 }
 
 TEST(ReorientEnv, ObservationSizesAndRanges) {
