@@ -19,21 +19,29 @@ import { cloudBounds, groupColors } from '../lib/cloud.js';
 
 export const VIEWER_BACKGROUND = [0xf3, 0xf4, 0xf6];
 
+/**
+ * The WebGL renderer of the 3D views (point clouds, sweep surfaces), its canvas appended to
+ * `container`. Colours are display (sRGB) values drawn as they are, with no colour-management
+ * conversion (which would wash them out); the background likewise.
+ */
+export function createViewerRenderer(container, ariaLabel) {
+  const renderer = new WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+  renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+  renderer.outputColorSpace = LinearSRGBColorSpace;
+  const [r, g, b] = VIEWER_BACKGROUND.map((c) => c / 255);
+  renderer.setClearColor(new Color().setRGB(r, g, b, LinearSRGBColorSpace), 1);
+  renderer.domElement.setAttribute('role', 'img');
+  renderer.domElement.setAttribute('aria-label', ariaLabel);
+  container.append(renderer.domElement);
+  return renderer;
+}
+
 export class CloudViewer {
   /** @param {HTMLElement} container sized by CSS; the canvas fills it */
   constructor(container) {
     this.container = container;
-    this.renderer = new WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
-    // The clouds' rgb bytes are display (sRGB) values: draw them as they are, with no colour
-    // management conversion (which would wash them out), and the background likewise.
-    this.renderer.outputColorSpace = LinearSRGBColorSpace;
-    const [r, g, b] = VIEWER_BACKGROUND.map((c) => c / 255);
-    this.renderer.setClearColor(new Color().setRGB(r, g, b, LinearSRGBColorSpace), 1);
+    this.renderer = createViewerRenderer(container, 'point cloud view (drag to rotate, scroll to zoom)');
     this.canvas = this.renderer.domElement;
-    this.canvas.setAttribute('aria-label', 'point cloud view (drag to rotate, scroll to zoom)');
-    this.canvas.setAttribute('role', 'img');
-    container.append(this.canvas);
 
     this.scene = new Scene();
     this.camera = new PerspectiveCamera(45, 1, 0.001, 1000);

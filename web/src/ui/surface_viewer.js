@@ -8,12 +8,10 @@
 import {
   BufferAttribute,
   BufferGeometry,
-  Color,
   DoubleSide,
   Float32BufferAttribute,
   LineBasicMaterial,
   LineSegments,
-  LinearSRGBColorSpace,
   Mesh,
   MeshBasicMaterial,
   PerspectiveCamera,
@@ -22,13 +20,12 @@ import {
   SphereGeometry,
   Vector2,
   Vector3,
-  WebGLRenderer,
 } from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { CSS2DObject, CSS2DRenderer } from 'three/examples/jsm/renderers/CSS2DRenderer.js';
 import { colorAt, degreeTicks, niceTicks } from '../lib/diagnostics.js';
 import { formatNumber } from '../lib/format.js';
-import { VIEWER_BACKGROUND } from './cloud_viewer.js';
+import { createViewerRenderer } from './cloud_viewer.js';
 
 /** Height of the highest value (the angle axes span -1..1). */
 const HEIGHT = 1.1;
@@ -38,16 +35,8 @@ export class SurfaceViewer {
   /** @param {HTMLElement} container sized by CSS, position: relative; canvas and labels fill it */
   constructor(container) {
     this.container = container;
-    this.renderer = new WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
-    // the colour map's bytes are display values: no colour-management conversion
-    this.renderer.outputColorSpace = LinearSRGBColorSpace;
-    const [r, g, b] = VIEWER_BACKGROUND.map((c) => c / 255);
-    this.renderer.setClearColor(new Color().setRGB(r, g, b, LinearSRGBColorSpace), 1);
+    this.renderer = createViewerRenderer(container, 'rotation sweep surface (drag to rotate, scroll to zoom)');
     this.canvas = this.renderer.domElement;
-    this.canvas.setAttribute('role', 'img');
-    this.canvas.setAttribute('aria-label', 'rotation sweep surface (drag to rotate, scroll to zoom)');
-    container.append(this.canvas);
     this.labels = new CSS2DRenderer();
     this.labels.domElement.className = 'surface-labels';
     container.append(this.labels.domElement);
