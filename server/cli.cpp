@@ -199,8 +199,12 @@ double seconds_flag(const Args& args, const char* flag, double fallback, double 
 }
 
 HttpServer* g_server = nullptr;
+pid_t g_server_pid = 0;
 void on_serve_signal(int) {
-  if (g_server) g_server->stop();
+  // Only in the server itself: a forked job process that has not yet reset its handlers must
+  // not shut down the listening socket it shares with the server (server/process.cpp also
+  // blocks signals across fork; this is the second guard).
+  if (g_server && ::getpid() == g_server_pid) g_server->stop();
 }
 
 int cmd_serve(int argc, char** argv) {
@@ -233,6 +237,7 @@ int cmd_serve(int argc, char** argv) {
   HttpServer server(o);
   const int port = server.bind();
   g_server = &server;
+  g_server_pid = ::getpid();
   std::signal(SIGINT, on_serve_signal);
   std::signal(SIGTERM, on_serve_signal);
   std::printf("reorient %s serving on http://%s:%d/  (dashboard: http://%s:%d/)\n",

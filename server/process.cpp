@@ -47,9 +47,17 @@ pid_t spawn_job_process(const std::filesystem::path& exe, std::int64_t job_id,
                                    "--data",      data_s.c_str(), nullptr};
   const char* exec_failed = "reorient: cannot execute the job process\n";
 
+  // Every signal stays blocked from before fork until the child has reset its handlers: a
+  // SIGTERM (a cancel) arriving in between would otherwise run the server's own handler in the
+  // child, and that handler shuts down the listening socket the child shares with the server
+  // (seen in CI: a job cancelled right after it started took the server down with it).
+  sigset_t all, previous;
+  sigfillset(&all);
+  ::pthread_sigmask(SIG_BLOCK, &all, &previous);
   const pid_t pid = ::fork();
   if (pid < 0) {
     const int err = errno;
+    ::pthread_sigmask(SIG_SETMASK, &previous, nullptr);
     ::close(log_fd);
     if (null_fd >= 0) ::close(null_fd);
     throw std::runtime_error(std::string("fork failed: ") + std::strerror(err));
@@ -63,7 +71,7 @@ pid_t spawn_job_process(const std::filesystem::path& exe, std::int64_t job_id,
     struct sigaction sa;
     std::memset(&sa, 0, sizeof sa);
     sa.sa_handler = SIG_DFL;
-    for (int sig : {SIGPIPE, SIGTERM, SIGINT, SIGHUP, SIGCHLD}) ::sigaction(sig, &sa, nullptr);
+    for (int sig = 1; sig < NSIG; ++sig) ::sigaction(sig, &sa, nullptr);  // EINVAL for KILL/STOP
     sigset_t none;
     sigemptyset(&none);
     ::sigprocmask(SIG_SETMASK, &none, nullptr);
@@ -72,6 +80,10 @@ pid_t spawn_job_process(const std::filesystem::path& exe, std::int64_t job_id,
     (void)ignored;
     ::_exit(127);
   }
+  // Also from the parent, so the group exists when this returns: a cancel sent at once goes to
+  // kill(-pid). EACCES (the child has already exec'd, after its own setpgid) is fine.
+  ::setpgid(pid, pid);
+  ::pthread_sigmask(SIG_SETMASK, &previous, nullptr);
   ::close(log_fd);
   if (null_fd >= 0) ::close(null_fd);
   return pid;
