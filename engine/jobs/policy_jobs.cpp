@@ -143,8 +143,10 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
       ctx.artifact(rel);
     }
     int successes = 0, drops = 0, timeouts = 0, faults = 0;
-    double steps = 0;
+    double steps = 0, timeout_rot = 0;
     for (const auto& e : episodes) {
+      if (!e.value("fault", false) && e.value("successes", 0) == 0 && !e.value("dropped", false))
+        timeout_rot += e.value("rot_dist", 0.0);
       if (e.value("fault", false)) {
         ++faults;
       } else if (e.value("successes", 0) > 0) {
@@ -161,7 +163,8 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
               {"successes", successes},   {"avg_steps_to_reorient", successes ? json(avg) : json()},
               {"drops", drops},           {"timeouts", timeouts},
               {"faults", faults},
-              {"success_rate", episodes.empty() ? 0.0 : double(successes) / episodes.size()}};
+              {"success_rate", episodes.empty() ? 0.0 : double(successes) / episodes.size()},
+              {"timeout_mean_rot_dist", timeouts ? json(timeout_rot / timeouts) : json()}};
     if (!written.empty()) {
       json v = json::array();
       for (int k = 0; k < video_trials; ++k) {

@@ -9,6 +9,7 @@ json episode_json(const FinishedEpisode& e, double consecutive_successes) {
               {"success", e.successes > 0},
               {"consecutive_successes", consecutive_successes},
               {"dropped", e.dropped},
+              {"rot_dist", e.rot_dist},
               {"fault", e.fault}};
 }
 

@@ -74,6 +74,7 @@ UpdateStats Ppo::update(const RolloutStorage& storage, torch::Generator gen) {
         torch::NoGradGuard no_grad;
         kl = ActorCriticImpl::kl(mb.old_mean, mb.old_std, mean, std).mean().item<double>();
       }
+      if (n == 0) s.kl_start = kl;
       if (cfg_.schedule == "adaptive") set_learning_rate(adapt_learning_rate(lr_, kl, cfg_));
 
       auto adv = mb.advantages;

@@ -34,6 +34,9 @@ struct UpdateStats {
   double value_loss = 0;
   double entropy = 0;       ///< mean policy entropy (summed over action dims)
   double kl = 0;            ///< mean KL(old || new) per mini-batch
+  /// KL(old || new) of the first mini-batch, before any step of this update: what changed
+  /// between collection and update other than the gradient steps (the observation normalisers).
+  double kl_start = 0;
   double learning_rate = 0;
   double action_std = 0;    ///< mean std over action dims after the update
   bool finite = true;       ///< false: a loss was NaN/inf; the update stopped before stepping

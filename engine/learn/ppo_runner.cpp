@@ -163,6 +163,7 @@ bool PpoRunner::train(RunContext& ctx, const std::string& checkpoint_name,
       const auto& u = st.update;
       ctx.metric(it, "mean_reward", st.mean_reward);
       ctx.metric(it, "kl", u.kl);
+      ctx.metric(it, "kl_start", u.kl_start);
       ctx.metric(it, "learning_rate", u.learning_rate);
       ctx.metric(it, "entropy", u.entropy);
       ctx.metric(it, "value_loss", u.value_loss);

@@ -218,8 +218,9 @@ PoolStep EnvPool::step(const torch::Tensor& actions) {
     }
     s.ended = s.terminated || s.truncated;
     if (s.ended) {
-      s.episode = FinishedEpisode{i, s.ret, s.length, info.successes,
-                                  info.terminated && !s.fault, s.truncated, s.fault};
+      s.episode = FinishedEpisode{i,          s.ret,       s.length, info.successes,
+                                  info.terminated && !s.fault, s.truncated, s.fault,
+                                  std::isfinite(info.rot_dist) ? info.rot_dist : 0.0};
       s.ret = 0;
       s.length = 0;
       if (s.fault) rebuild(i);

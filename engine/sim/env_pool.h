@@ -69,6 +69,7 @@ struct FinishedEpisode {
   bool dropped = false;    ///< terminated by a fall
   bool truncated = false;  ///< time-out or success cap
   bool fault = false;      ///< ended by a numerical fault
+  double rot_dist = 0;     ///< d_R (rad) from the goal of the episode's last step
 };
 
 struct PoolStep {

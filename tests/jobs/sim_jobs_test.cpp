@@ -207,6 +207,9 @@ TEST(SimVecEnv, SpecAndStepsThroughTheVecEnvInterface) {
     EXPECT_EQ(e["length"], 4);
     for (const char* key : {"return", "successes", "consecutive_successes", "dropped", "fault"})
       EXPECT_TRUE(e.contains(key)) << key;
+    // d_R of the last step: a distance on SO(3), in [0, pi].
+    EXPECT_GE(e["rot_dist"].get<double>(), 0.0);
+    EXPECT_LE(e["rot_dist"].get<double>(), M_PI + 1e-9);
   }
 }
 

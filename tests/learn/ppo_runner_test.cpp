@@ -119,7 +119,7 @@ TEST(PpoRunner, ReportsTheIterationMetrics) {
   runner.train(ctx, "policy.pt", [&](const IterationStats& s) { seen.push_back(s); });
   ASSERT_EQ(seen.size(), 2u);
   for (const char* m : {"mean_reward", "episode_return", "episode_length", "success_rate", "kl",
-                        "learning_rate", "entropy", "value_loss", "action_std", "env_steps_per_s",
+                        "kl_start", "learning_rate", "entropy", "value_loss", "action_std", "env_steps_per_s",
                         "collection_s", "learn_s"})
     EXPECT_FALSE(std::isnan(ctx.value(2, m))) << m;
   EXPECT_DOUBLE_EQ(ctx.value(2, "episode_length"), 20.0);
