@@ -79,7 +79,8 @@ function anglesFrom(start, step, max) {
   return out;
 }
 
-function rng(seed) {
+/** A seeded xorshift32 in [0, 1): the mocks' deterministic noise (also used by mock_server). */
+export function rng(seed) {
   let s = (seed >>> 0) || 1;
   return () => {
     s ^= s << 13;

@@ -15,7 +15,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import zlib from 'node:zlib';
 import { fileURLToPath } from 'node:url';
-import { DIAGNOSTIC_KINDS, runDiagnostic } from './mock_diagnostics.mjs';
+import { DIAGNOSTIC_KINDS, rng, runDiagnostic } from './mock_diagnostics.mjs';
 
 const HERE = path.dirname(fileURLToPath(import.meta.url));
 const REPO = path.resolve(HERE, '..', '..');
@@ -175,16 +175,6 @@ export function encodeCloud(groups) {
     }
   }
   return buf;
-}
-
-function rng(seed) {
-  let s = (seed >>> 0) || 1;
-  return () => {
-    s ^= s << 13;
-    s ^= s >>> 17;
-    s ^= s << 5;
-    return (s >>> 0) / 4294967296;
-  };
 }
 
 function fakeClouds(n, angle, seed) {

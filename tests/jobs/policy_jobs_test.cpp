@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "engine/core/fs.h"
 #include "engine/jobs/registry.h"
 #include "engine/learn/checkpoint.h"
 
@@ -86,6 +87,27 @@ TEST(PolicyJobs, PpoClassicRunsEndToEnd) {
   EXPECT_EQ(ctx.summary_json["iterations"], 3);
   EXPECT_EQ(ctx.summary_json["eval_episodes"], 8);
   EXPECT_TRUE(fs::exists(ctx.artifacts_dir() / "policy.pt"));
+}
+
+// configs/policy_teacher_paper.json as shipped (the paper's networks, 64 steps per env, the
+// IsaacLab task) with only the scale cut down: 3 envs, 1 thread, 2 iterations.
+TEST(PolicyJobs, PaperTeacherPresetRunsAFewIterationsAtReducedEnvCount) {
+  json spec = json::parse(read_file(fs::path(REORIENT_SOURCE_DIR) / "configs/policy_teacher_paper.json"));
+  spec["config"]["env"]["num_envs"] = 3;
+  spec["config"]["env"]["threads"] = 1;
+  spec["config"]["torch_threads"] = 1;
+  spec["config"]["ppo"]["runner"]["iterations"] = 2;
+  const auto& r = builtin_registry();
+  const JobSpec s = r.validate(spec);
+  EXPECT_EQ(s.config["ppo"]["policy"]["actor_hidden"], json({1024, 512, 256, 128}));
+  EXPECT_EQ(s.config["ppo"]["runner"]["num_steps_per_env"], 64);
+  MemoryContext ctx(fs::temp_directory_path() / "reorient_policy_paper_job");
+  r.find("policy.train")->run(s.config, ctx);
+  const json meta = learn::read_checkpoint_meta(ctx.artifacts_dir() / "policy.pt");
+  EXPECT_EQ(meta["iteration"], 2);
+  EXPECT_EQ(meta["actor_dim"], 154);
+  EXPECT_EQ(meta["critic_dim"], 190);
+  EXPECT_NE(std::find(ctx.names.begin(), ctx.names.end(), "kl"), ctx.names.end());
 }
 
 TEST(PolicyJobs, TeacherTrainsAndEvaluatesOnTheHand) {
