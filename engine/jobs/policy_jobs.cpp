@@ -134,8 +134,11 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
         ++written[k];
       }
     };
-    const auto episodes = learn::run_deterministic_episodes(
-        model, input, env, env_cfg.task.episode_length + 1, on_step);
+    std::optional<torch::Generator> sample;
+    if (cfg.actions == "stochastic")
+      sample = at::make_generator<at::CPUGeneratorImpl>(env_cfg.seed * 7919ULL + oi + 1);
+    const auto episodes = learn::run_eval_episodes(model, input, env,
+                                                   env_cfg.task.episode_length + 1, on_step, sample);
     for (int k = 0; k < video_trials; ++k) {
       if (written[k] == 0) continue;
       char rel[160];
@@ -187,7 +190,8 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
   }
   const json report = {{"checkpoint", cfg.checkpoint},
                        {"protocol", {{"trials_per_object", cfg.trials},
-                                     {"actions", "deterministic (policy mean)"},
+                                     {"actions", cfg.actions == "stochastic" ? "stochastic (sampled from the policy)"
+                                                                        : "deterministic (policy mean)"},
                                      {"episode_length", cfg.env.task.episode_length},
                                      {"success_tolerance_rad", cfg.env.task.success_tolerance}}},
                        {"objects", results}};
@@ -212,7 +216,7 @@ void run_ppo_classic(const PpoClassicJobConfig& cfg, RunContext& ctx) {
   eval_cfg.seed = cfg.env.seed + 1000003;  // episodes the policy did not train on
   learn::PointReachEnv eval_env(eval_cfg);
   learn::IdentityActorInput eval_input(eval_env.spec());
-  const auto episodes = learn::run_deterministic_episodes(runner.model(), eval_input, eval_env,
+  const auto episodes = learn::run_eval_episodes(runner.model(), eval_input, eval_env,
                                                           cfg.env.episode_steps);
   double ret = 0, success = 0;
   for (const auto& e : episodes) {

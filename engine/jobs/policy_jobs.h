@@ -55,6 +55,9 @@ struct PolicyEvalJobConfig {
   int trials = 100;      ///< per object (one env per trial)
   EnvPoolConfig env;     ///< task, layout, seed; env.object / num_envs are set per object
   int torch_threads = 1;
+  /// "deterministic": the policy mean (the paper's protocol); "stochastic": sampled from the
+  /// policy's Gaussian (seeded from env.seed), to see how much success comes from the noise.
+  std::string actions = "deterministic";
   int frame_every = 30;       ///< policy steps between snapshots of trial 0 (0 = none)
   int video_trials = 2;       ///< trials per object written as PNG sequences (0 = none)
   int video_every = 4;        ///< policy steps between PNG frames (4: 15 fps of the 60 Hz task)
@@ -69,6 +72,9 @@ struct PolicyEvalJobConfig {
     v("trials", trials, "independent trials per object", Rule().ge(1).le(4096));
     v("env", env, "environment settings (object and num_envs are set per object)");
     v("torch_threads", torch_threads, "libtorch threads", Rule().ge(1).le(256));
+    v("actions", actions,
+      "deterministic (policy mean, the paper's protocol) or stochastic (sampled, a diagnostic)",
+      Rule().one_of({"deterministic", "stochastic"}));
     v("frame_every", frame_every, "policy steps between snapshots of trial 0 (0 = off)",
       Rule().ge(0));
     v("video_trials", video_trials, "first trials per object saved as PNG sequences (0 = off)",

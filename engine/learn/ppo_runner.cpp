@@ -264,9 +264,10 @@ ActorCritic load_policy(const std::filesystem::path& path, json* meta) {
   return model;
 }
 
-std::vector<json> run_deterministic_episodes(
+std::vector<json> run_eval_episodes(
     ActorCritic model, ActorInput& input, VecEnv& env, int max_steps,
-    const std::function<void(int t, const std::vector<bool>& done)>& on_step) {
+    const std::function<void(int t, const std::vector<bool>& done)>& on_step,
+    std::optional<torch::Generator> sample) {
   const int n = env.spec().num_envs;
   std::vector<json> first(n);
   std::vector<bool> done(n, false);
@@ -274,7 +275,14 @@ std::vector<json> run_deterministic_episodes(
   VecStep step = env.reset();
   if (on_step) on_step(0, done);
   for (int t = 0; t < max_steps && remaining > 0; ++t) {
-    const auto actions = model->act_inference(input.features(step));
+    torch::Tensor actions;
+    if (sample) {
+      torch::NoGradGuard no_grad;
+      auto [mean, std] = model->distribution(input.features(step));
+      actions = mean + std * torch::randn(mean.sizes(), *sample);
+    } else {
+      actions = model->act_inference(input.features(step));
+    }
     step = env.step(actions);
     const auto ended = torch::logical_or(step.terminated, step.truncated).to(torch::kBool);
     const auto ended_acc = ended.accessor<bool, 1>();

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "engine/core/run_context.h"
@@ -94,14 +95,17 @@ class PpoRunner {
 /// evaluation; `meta` (optional) receives the header. Throws RunError for another file.
 ActorCritic load_policy(const std::filesystem::path& path, json* meta = nullptr);
 
-/// Deterministic evaluation (actions = policy mean): steps `env` from reset() until every env
-/// finished one episode (or max_steps) and returns those first episodes' `finished` entries,
-/// one per env. Assumes the env lists VecStep::finished in ascending env order (RunError when
-/// the count disagrees with the done flags). `on_step` (optional) is called after the reset
-/// with t = 0 and after every step with t = steps taken; done[e] is true once env e's first
-/// episode ended (the env then already shows its next episode).
-std::vector<json> run_deterministic_episodes(
+/// Evaluation episodes: steps `env` from reset() until every env finished one episode (or
+/// max_steps) and returns those first episodes' `finished` entries, one per env. Actions are
+/// the policy mean (the paper's protocol) or, with `sample` set, drawn from the policy's
+/// Gaussian with that generator (a diagnostic: how much of a policy's success is its noise).
+/// Assumes the env lists VecStep::finished in ascending env order (RunError when the count
+/// disagrees with the done flags). `on_step` (optional) is called after the reset with t = 0
+/// and after every step with t = steps taken; done[e] is true once env e's first episode
+/// ended (the env then already shows its next episode).
+std::vector<json> run_eval_episodes(
     ActorCritic model, ActorInput& input, VecEnv& env, int max_steps,
-    const std::function<void(int t, const std::vector<bool>& done)>& on_step = {});
+    const std::function<void(int t, const std::vector<bool>& done)>& on_step = {},
+    std::optional<torch::Generator> sample = std::nullopt);
 
 }  // namespace reorient::learn

@@ -73,6 +73,9 @@ TEST(PolicyJobs, KindsAreRegisteredAndPresetsSupplyDefaults) {
                       {"config", {{"ppo", {{"algorithm", {{"gamma", 2}}}}}}}}),
             "config.ppo.algorithm.gamma");
   EXPECT_EQ(field_of({{"kind", "policy.eval"}, {"config", json::object()}}), "config.checkpoint");
+  EXPECT_EQ(field_of({{"kind", "policy.eval"},
+                      {"config", {{"checkpoint", "p.pt"}, {"actions", "greedy"}}}}),
+            "config.actions");
 }
 
 TEST(PolicyJobs, PpoClassicRunsEndToEnd) {
@@ -144,6 +147,23 @@ TEST(PolicyJobs, TeacherTrainsAndEvaluatesOnTheHand) {
                 obj["faults"].get<int>(),
             3);
   EXPECT_TRUE(fs::exists(ectx.artifacts_dir() / "policy_eval.csv"));
+  EXPECT_EQ(ectx.summary_json["protocol"]["actions"], "deterministic (policy mean)");
+
+  // Sampled actions (the diagnostic mode): the same accounting, reproducible for a seed.
+  auto stochastic_eval = [&](const std::string& dir) {
+    json c = eval.config;
+    c["actions"] = "stochastic";
+    c["frame_every"] = 0;
+    c["video_trials"] = 0;
+    MemoryContext sctx(fs::temp_directory_path() / dir);
+    r.find("policy.eval")->run(r.validate({{"kind", "policy.eval"}, {"config", c}}).config, sctx);
+    return sctx.summary_json;
+  };
+  const json s1 = stochastic_eval("reorient_policy_eval_sampled_a");
+  const json s2 = stochastic_eval("reorient_policy_eval_sampled_b");
+  EXPECT_EQ(s1["protocol"]["actions"], "stochastic (sampled from the policy)");
+  EXPECT_EQ(s1["objects"], s2["objects"]);
+  EXPECT_EQ(s1["objects"][0]["trials"], 3);
 
   // Frames: snapshots of trial 0 and a PNG sequence of the first trial.
   if (ectx.logged("frames disabled")) GTEST_SKIP() << "no EGL on this machine";
