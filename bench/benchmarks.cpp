@@ -30,6 +30,7 @@ const std::vector<Benchmark>& all() {
       {"render", "reorient bench render [--envs 1,16,64,256] [--seconds 1] [--points 1024]\n  fused clouds/s (3 RGB-D cameras 128x128 per env), draw/read-back/unproject/resample split", bench_render},
       {"sim",
        "reorient bench sim [--envs 1,8,64] [--threads 1,2] [--seconds 2] [--object rubiks_cube]\n"
+       "                  [--solver-iterations N (default: the task's, 20)]\n"
        "  Bullet Shadow Hand task under random actions: policy steps/s (and per core), physics\n"
        "  steps/s, us per policy step in collision / solver / observation / other.",
        bench_sim},

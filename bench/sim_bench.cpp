@@ -43,12 +43,14 @@ int bench_sim(const std::vector<std::string>& args) {
   std::vector<int> envs = {1, 8, 64}, threads = {1, 2};
   double seconds = 2.0;
   std::string object = "rubiks_cube";
+  int solver_iterations = TaskConfig{}.solver_iterations;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const bool has = i + 1 < args.size();
     if (args[i] == "--envs" && has) envs = parse_list(args[++i]);
     else if (args[i] == "--threads" && has) threads = parse_list(args[++i]);
     else if (args[i] == "--seconds" && has) seconds = std::stod(args[++i]);
     else if (args[i] == "--object" && has) object = args[++i];
+    else if (args[i] == "--solver-iterations" && has) solver_iterations = std::stoi(args[++i]);
     else {
       std::fprintf(stderr, "bench sim: unknown argument %s\n", args[i].c_str());
       return 2;
@@ -61,6 +63,7 @@ int bench_sim(const std::vector<std::string>& args) {
     for (int t : threads) {
       EnvPoolConfig c;
       c.task.object = object;
+      c.task.solver_iterations = solver_iterations;
       c.num_envs = n;
       c.threads = t;
       c.seed = 1;
@@ -93,7 +96,7 @@ int bench_sim(const std::vector<std::string>& args) {
       const double policy = double(steps) * n;
       auto us = [&](double s) { return 1e6 * s / policy; };
       const double total = tm.collision + tm.solver + tm.observation + tm.other;
-      emit("sim", json{{"object", object},
+      emit("sim", json{{"object", object}, {"solver_iterations", solver_iterations},
                        {"envs", n},
                        {"threads", t},
                        {"policy_steps_per_s", policy / elapsed},
