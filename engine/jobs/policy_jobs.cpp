@@ -137,8 +137,8 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
     std::optional<torch::Generator> sample;
     if (cfg.actions == "stochastic")
       sample = at::make_generator<at::CPUGeneratorImpl>(env_cfg.seed * 7919ULL + oi + 1);
-    const auto episodes = learn::run_eval_episodes(model, input, env,
-                                                   env_cfg.task.episode_length + 1, on_step, sample);
+    const auto episodes = learn::run_eval_episodes(
+        model, input, env, env_cfg.task.episode_length + 1, on_step, sample);
     for (int k = 0; k < video_trials; ++k) {
       if (written[k] == 0) continue;
       char rel[160];
@@ -148,8 +148,6 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
     int successes = 0, drops = 0, timeouts = 0, faults = 0;
     double steps = 0, timeout_rot = 0;
     for (const auto& e : episodes) {
-      if (!e.value("fault", false) && e.value("successes", 0) == 0 && !e.value("dropped", false))
-        timeout_rot += e.value("rot_dist", 0.0);
       if (e.value("fault", false)) {
         ++faults;
       } else if (e.value("successes", 0) > 0) {
@@ -159,6 +157,7 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
         ++drops;
       } else {
         ++timeouts;
+        timeout_rot += e.value("rot_dist", 0.0);
       }
     }
     const double avg = successes > 0 ? steps / successes : std::nan("");
@@ -190,8 +189,9 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
   }
   const json report = {{"checkpoint", cfg.checkpoint},
                        {"protocol", {{"trials_per_object", cfg.trials},
-                                     {"actions", cfg.actions == "stochastic" ? "stochastic (sampled from the policy)"
-                                                                        : "deterministic (policy mean)"},
+                                     {"actions", cfg.actions == "stochastic"
+                                                     ? "stochastic (sampled from the policy)"
+                                                     : "deterministic (policy mean)"},
                                      {"episode_length", cfg.env.task.episode_length},
                                      {"success_tolerance_rad", cfg.env.task.success_tolerance}}},
                        {"objects", results}};
@@ -216,8 +216,8 @@ void run_ppo_classic(const PpoClassicJobConfig& cfg, RunContext& ctx) {
   eval_cfg.seed = cfg.env.seed + 1000003;  // episodes the policy did not train on
   learn::PointReachEnv eval_env(eval_cfg);
   learn::IdentityActorInput eval_input(eval_env.spec());
-  const auto episodes = learn::run_eval_episodes(runner.model(), eval_input, eval_env,
-                                                          cfg.env.episode_steps);
+  const auto episodes =
+      learn::run_eval_episodes(runner.model(), eval_input, eval_env, cfg.env.episode_steps);
   double ret = 0, success = 0;
   for (const auto& e : episodes) {
     ret += e["return"].get<double>();

@@ -6,8 +6,8 @@
 // flags): {"return", "length", "successes", "success" (at least one goal reached: the runner
 // logs its rate as success_rate), "consecutive_successes" (the pool's running metric after this
 // step), "dropped", "rot_dist" (rad from the goal of the episode's last step: within the
-// success tolerance when the episode ended on a success), "fault"}. No ResumableEnv: Bullet's contact caches are not
-// serialised, so a resumed PPO run resets the envs.
+// success tolerance when the episode ended on a success), "fault"}. No ResumableEnv: Bullet's
+// contact caches are not serialised, so a resumed PPO run resets the envs.
 #pragma once
 
 #include <memory>
