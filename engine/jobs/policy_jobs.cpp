@@ -51,6 +51,45 @@ void add_preset_kind(JobRegistry* r, const std::string& name, const std::string&
   r->add_kind(std::move(k));
 }
 
+/// The protocol's outcome of each trial: a success (its first reorientation), a drop, a
+/// time-out, or a numerical fault of the simulator.
+struct TrialOutcomes {
+  int trials = 0, successes = 0, drops = 0, timeouts = 0, faults = 0;
+  double steps = 0;        ///< summed over the successful trials
+  double timeout_rot = 0;  ///< d_R at the end, summed over the timed-out trials
+
+  double success_rate() const { return trials > 0 ? double(successes) / trials : 0.0; }
+  json avg_steps() const { return successes > 0 ? json(steps / successes) : json(); }
+  json timeout_mean_rot_dist() const { return timeouts > 0 ? json(timeout_rot / timeouts) : json(); }
+};
+
+TrialOutcomes count_outcomes(const std::vector<json>& episodes) {
+  TrialOutcomes o;
+  o.trials = static_cast<int>(episodes.size());
+  for (const auto& e : episodes) {
+    if (e.value("fault", false)) {
+      ++o.faults;
+    } else if (e.value("successes", 0) > 0) {
+      ++o.successes;
+      o.steps += e.value("length", 0);
+    } else if (e.value("dropped", false)) {
+      ++o.drops;
+    } else {
+      ++o.timeouts;
+      o.timeout_rot += e.value("rot_dist", 0.0);
+    }
+  }
+  return o;
+}
+
+/// The protocol's environments: one per trial, each ended at its first reorientation.
+EnvPoolConfig trial_env(EnvPoolConfig env, const std::string& object, int trials) {
+  env.task.object = object;
+  env.task.max_consecutive_success = 1;
+  env.num_envs = trials;
+  return env;
+}
+
 }  // namespace
 
 void PolicyTrainJobConfig::validate(const std::string& path) const {
@@ -70,6 +109,53 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
           std::to_string(spec.actor_dim) + "), critic " + spec.critic_layout + " (" +
           std::to_string(spec.critic_dim) + "), " + std::to_string(spec.num_envs) + " envs x " +
           std::to_string(cfg.ppo.runner.num_steps_per_env) + " steps per iteration");
+  // The best evaluation so far. A resumed run keeps the best of the run it continues (copied
+  // here when it continues into another directory).
+  namespace fs = std::filesystem;
+  const auto best_json = ctx.artifacts_dir() / "policy_best.json";
+  const auto best_pt = ctx.artifacts_dir() / "policy_best.pt";
+  json best;
+  if (const auto from = ctx.resume_from()) {
+    const auto prev = from->parent_path();
+    if (fs::exists(prev / "policy_best.json") && fs::exists(prev / "policy_best.pt")) {
+      if (!fs::exists(best_json) || !fs::equivalent(prev / "policy_best.json", best_json)) {
+        fs::copy_file(prev / "policy_best.pt", best_pt, fs::copy_options::overwrite_existing);
+        fs::copy_file(prev / "policy_best.json", best_json, fs::copy_options::overwrite_existing);
+      }
+      best = json::parse(read_file(best_json));
+    }
+  }
+  double eval_s = 0;
+  auto evaluate = [&](int iteration) {
+    const auto t0 = std::chrono::steady_clock::now();
+    EnvPoolConfig env_cfg = trial_env(cfg.env, cfg.env.task.object, cfg.eval.trials);
+    env_cfg.seed = cfg.eval.seed;
+    SimVecEnv eval_env(env_cfg, "config.eval");
+    learn::IdentityActorInput eval_input(eval_env.spec(), "teacher");
+    const TrialOutcomes o = count_outcomes(learn::run_eval_episodes(
+        runner.model(), eval_input, eval_env, env_cfg.task.episode_length + 1));
+    ctx.metric(iteration, "eval_success_rate", o.success_rate());
+    ctx.metric(iteration, "eval_drops", o.drops);
+    ctx.metric(iteration, "eval_timeouts", o.timeouts);
+    if (o.successes > 0) ctx.metric(iteration, "eval_avg_steps", o.avg_steps().get<double>());
+    const bool better = best.is_null() || o.successes > best.value("successes", -1);
+    if (better) {
+      runner.save(best_pt);
+      ctx.artifact("policy_best.pt");
+      best = {{"iteration", iteration},       {"trials", o.trials},
+              {"successes", o.successes},     {"success_rate", o.success_rate()},
+              {"drops", o.drops},             {"timeouts", o.timeouts},
+              {"faults", o.faults},           {"avg_steps_to_reorient", o.avg_steps()},
+              {"seed", cfg.eval.seed}};
+      write_file_atomic(best_json, best.dump(2));
+      ctx.artifact("policy_best.json");
+    }
+    eval_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ctx.log("evaluation at iteration " + std::to_string(iteration) + ": " +
+            std::to_string(o.successes) + "/" + std::to_string(o.trials) + " reoriented, " +
+            std::to_string(o.drops) + " drops, " + std::to_string(o.timeouts) + " time-outs" +
+            (better ? " (best so far: policy_best.pt)" : ""));
+  };
   double steps_per_s = 0;
   int n = 0;
   const auto t0 = std::chrono::steady_clock::now();
@@ -77,14 +163,19 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
     steps_per_s += s.env_steps_per_s;
     ++n;
     ctx.metric(s.iteration, "faults", static_cast<double>(env.pool().faults()));
+    if (cfg.eval.every > 0 &&
+        (s.iteration % cfg.eval.every == 0 || s.iteration == cfg.ppo.runner.iterations))
+      evaluate(s.iteration);
   });
   json summary = {{"iterations", runner.iteration()},
                   {"completed", done},
                   {"train_seconds", std::chrono::duration<double>(
                                         std::chrono::steady_clock::now() - t0).count()},
+                  {"eval_seconds", eval_s},
                   {"mean_env_steps_per_s", n > 0 ? steps_per_s / n : 0.0},
                   {"faults", env.pool().faults()},
                   {"checkpoint", "policy.pt"}};
+  if (!best.is_null()) summary["best"] = best;
   ctx.summary(summary);
 }
 
@@ -98,10 +189,7 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
   for (std::size_t oi = 0; oi < cfg.objects.size(); ++oi) {
     const std::string& object = cfg.objects[oi];
     ctx.progress(static_cast<double>(oi) / cfg.objects.size(), "evaluating " + object);
-    EnvPoolConfig env_cfg = cfg.env;
-    env_cfg.task.object = object;
-    env_cfg.task.max_consecutive_success = 1;  // a trial ends at its first reorientation
-    env_cfg.num_envs = cfg.trials;
+    const EnvPoolConfig env_cfg = trial_env(cfg.env, object, cfg.trials);
     SimVecEnv env(env_cfg, "config.env");
     const auto spec = env.spec();
     if (spec.actor_dim != meta.value("actor_dim", -1) ||
@@ -145,28 +233,16 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
       std::snprintf(rel, sizeof rel, "frames/%s/trial_%02d", object.c_str(), k);
       ctx.artifact(rel);
     }
-    int successes = 0, drops = 0, timeouts = 0, faults = 0;
-    double steps = 0, timeout_rot = 0;
-    for (const auto& e : episodes) {
-      if (e.value("fault", false)) {
-        ++faults;
-      } else if (e.value("successes", 0) > 0) {
-        ++successes;
-        steps += e.value("length", 0);
-      } else if (e.value("dropped", false)) {
-        ++drops;
-      } else {
-        ++timeouts;
-        timeout_rot += e.value("rot_dist", 0.0);
-      }
-    }
-    const double avg = successes > 0 ? steps / successes : std::nan("");
-    json r = {{"object", object},         {"trials", static_cast<int>(episodes.size())},
-              {"successes", successes},   {"avg_steps_to_reorient", successes ? json(avg) : json()},
-              {"drops", drops},           {"timeouts", timeouts},
-              {"faults", faults},
-              {"success_rate", episodes.empty() ? 0.0 : double(successes) / episodes.size()},
-              {"timeout_mean_rot_dist", timeouts ? json(timeout_rot / timeouts) : json()}};
+    const TrialOutcomes o = count_outcomes(episodes);
+    json r = {{"object", object},
+              {"trials", o.trials},
+              {"successes", o.successes},
+              {"avg_steps_to_reorient", o.avg_steps()},
+              {"drops", o.drops},
+              {"timeouts", o.timeouts},
+              {"faults", o.faults},
+              {"success_rate", o.success_rate()},
+              {"timeout_mean_rot_dist", o.timeout_mean_rot_dist()}};
     if (!written.empty()) {
       json v = json::array();
       for (int k = 0; k < video_trials; ++k) {
@@ -179,12 +255,12 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
       r["videos"] = v;
     }
     results.push_back(r);
-    csv << object << ',' << episodes.size() << ',' << successes << ','
-        << (successes ? std::to_string(avg) : "") << ',' << drops << ',' << timeouts << ','
-        << faults << '\n';
-    ctx.metric(static_cast<std::int64_t>(oi), "successes_" + object, successes);
-    ctx.log(object + ": " + std::to_string(successes) + "/" + std::to_string(episodes.size()) +
-            " reoriented, " + std::to_string(drops) + " drops, " + std::to_string(timeouts) +
+    csv << object << ',' << o.trials << ',' << o.successes << ','
+        << (o.successes ? o.avg_steps().dump() : "") << ',' << o.drops << ',' << o.timeouts
+        << ',' << o.faults << '\n';
+    ctx.metric(static_cast<std::int64_t>(oi), "successes_" + object, o.successes);
+    ctx.log(object + ": " + std::to_string(o.successes) + "/" + std::to_string(o.trials) +
+            " reoriented, " + std::to_string(o.drops) + " drops, " + std::to_string(o.timeouts) +
             " time-outs");
   }
   const json report = {{"checkpoint", cfg.checkpoint},

@@ -1,6 +1,9 @@
 // Job kinds of the policies:
 //   policy.train  PPO on the simulator's env pool (SimVecEnv); method "teacher": the actor reads
 //                 the 154-dim teacher layout, the critic the 190-dim privileged state.
+//                 With eval.every > 0 it evaluates the policy mean every eval.every iterations
+//                 (policy.eval's protocol on the training task) and keeps the best checkpoint
+//                 as policy_best.pt: PPO's last iterate is not its best.
 //   policy.eval   the paper's protocol (Table 2): `trials` independent trials per object, each one
 //                 episode from reset with one random goal, deterministic actions, ended at the
 //                 first success; successes, average steps to reorient, drops, time-outs.
@@ -30,12 +33,30 @@ namespace reorient {
 
 class JobRegistry;
 
+/// Validation during training: every `every` iterations, `trials` deterministic trials of the
+/// policy.eval protocol on the training task (seeded apart from training and from the protocol's
+/// default seed); the best checkpoint by successes is kept as artifacts/policy_best.pt with its
+/// figures in artifacts/policy_best.json.
+struct PolicyTrainEvalConfig {
+  int every = 0;                  ///< iterations between evaluations (0 = off)
+  int trials = 100;               ///< trials per evaluation (one env each)
+  std::int64_t seed = 20261216;   ///< seed of the evaluation envs (the same trials every time)
+
+  template <class V>
+  void visit(V& v) {
+    v("every", every, "iterations between deterministic evaluations (0 = off)", Rule().ge(0));
+    v("trials", trials, "trials per evaluation", Rule().ge(1).le(4096));
+    v("seed", seed, "seed of the evaluation environments", Rule().ge(0));
+  }
+};
+
 struct PolicyTrainJobConfig {
   std::string method = "teacher";
   std::string preset = "small";
   EnvPoolConfig env;
   learn::PpoConfig ppo = learn::ppo_preset("small");
   int torch_threads = 1;  ///< libtorch intra-op threads for the networks (env threads: env.threads)
+  PolicyTrainEvalConfig eval;
 
   template <class V>
   void visit(V& v) {
@@ -45,6 +66,7 @@ struct PolicyTrainJobConfig {
     v("env", env, "the vectorised reorientation environments");
     v("ppo", ppo, "PPO (defaults from `preset`)");
     v("torch_threads", torch_threads, "libtorch threads", Rule().ge(1).le(256));
+    v("eval", eval, "periodic deterministic evaluation, keeping the best checkpoint");
   }
   void validate(const std::string& path) const;
 };

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <map>
+#include <optional>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -22,7 +24,10 @@ class MemoryContext : public RunContext {
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
-  void metric(std::int64_t, std::string_view name, double) override { names.emplace_back(name); }
+  void metric(std::int64_t step, std::string_view name, double v) override {
+    names.emplace_back(name);
+    values[std::string(name)].emplace_back(step, v);
+  }
   void progress(double, std::string_view) override {}
   void log(std::string_view l) override { logs.emplace_back(l); }
   void snapshot(const Snapshot& s) override { snapshots.push_back(s); }
@@ -30,7 +35,10 @@ class MemoryContext : public RunContext {
   void summary(const json& s) override { summary_json = s; }
   bool should_stop() const override { return false; }
   fs::path artifacts_dir() const override { return dir_; }
+  std::optional<fs::path> resume_from() const override { return resume; }
+  std::optional<fs::path> resume;
   std::vector<std::string> names, artifacts, logs;
+  std::map<std::string, std::vector<std::pair<std::int64_t, double>>> values;
   std::vector<Snapshot> snapshots;
   json summary_json;
   bool logged(const std::string& what) const {
@@ -187,6 +195,55 @@ TEST(PolicyJobs, TeacherTrainsAndEvaluatesOnTheHand) {
   EXPECT_GE(frames, 2);
   EXPECT_LE(frames, 5);  // steps 0, 3, 6, 9, 12 at most (episodes of 12 steps)
   EXPECT_EQ(obj["videos"][0]["frames"], frames);
+}
+
+// eval.every: the protocol's deterministic trials during training; policy_best.pt is the first
+// checkpoint with the most successes, and a resumed run (into another directory) keeps it.
+TEST(PolicyJobs, TrainingEvaluationKeepsTheBestCheckpoint) {
+  const auto& r = builtin_registry();
+  json config = {{"env", {{"num_envs", 2}, {"task", {{"episode_length", 10}}}}},
+                 {"eval", {{"every", 2}, {"trials", 3}}},
+                 {"ppo", {{"policy", {{"actor_hidden", {16}}, {"critic_hidden", {16}}}},
+                          {"runner", {{"iterations", 5}, {"num_steps_per_env", 4}}}}}};
+  MemoryContext ctx(fs::temp_directory_path() / "reorient_policy_train_eval");
+  r.find("policy.train")->run(r.validate({{"kind", "policy.train"}, {"config", config}}).config,
+                              ctx);
+  const auto& evals = ctx.values["eval_success_rate"];
+  ASSERT_EQ(evals.size(), 3u);  // iterations 2, 4 and the last, 5
+  EXPECT_EQ(evals[0].first, 2);
+  EXPECT_EQ(evals[2].first, 5);
+  std::pair<std::int64_t, double> want = evals[0];
+  for (const auto& e : evals)
+    if (e.second > want.second) want = e;
+  const fs::path best_json = ctx.artifacts_dir() / "policy_best.json";
+  ASSERT_TRUE(fs::exists(best_json));
+  const json best = json::parse(read_file(best_json));
+  EXPECT_EQ(best["iteration"], want.first);
+  EXPECT_DOUBLE_EQ(best["success_rate"].get<double>(), want.second);
+  EXPECT_EQ(best["trials"], 3);
+  EXPECT_EQ(best["successes"].get<int>() + best["drops"].get<int>() +
+                best["timeouts"].get<int>() + best["faults"].get<int>(),
+            3);
+  EXPECT_EQ(ctx.summary_json["best"], best);
+  EXPECT_EQ(learn::read_checkpoint_meta(ctx.artifacts_dir() / "policy_best.pt")["iteration"],
+            want.first);
+  EXPECT_NO_THROW(learn::load_policy(ctx.artifacts_dir() / "policy_best.pt"));
+
+  // Resume into another directory for 2 more iterations: the best so far comes along, and only
+  // a strictly better evaluation replaces it.
+  config["ppo"]["runner"]["iterations"] = 7;
+  MemoryContext more(fs::temp_directory_path() / "reorient_policy_train_eval_more");
+  more.resume = ctx.artifacts_dir() / "policy.pt";
+  r.find("policy.train")->run(r.validate({{"kind", "policy.train"}, {"config", config}}).config,
+                              more);
+  ASSERT_EQ(more.values["eval_success_rate"].size(), 2u);  // iterations 6 and 7
+  const json after = json::parse(read_file(more.artifacts_dir() / "policy_best.json"));
+  double top = want.second;
+  std::int64_t top_it = want.first;
+  for (const auto& e : more.values["eval_success_rate"])
+    if (e.second > top) top = e.second, top_it = e.first;
+  EXPECT_EQ(after["iteration"], top_it);
+  EXPECT_TRUE(fs::exists(more.artifacts_dir() / "policy_best.pt"));
 }
 
 }  // namespace
