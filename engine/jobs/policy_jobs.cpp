@@ -14,6 +14,7 @@
 #include "engine/jobs/registry.h"
 #include "engine/jobs/sim_vec_env.h"
 #include "engine/learn/ppo_runner.h"
+#include "engine/nn/threads.h"
 
 namespace reorient {
 namespace {
@@ -100,7 +101,7 @@ void PolicyTrainJobConfig::validate(const std::string& path) const {
 }
 
 void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
-  at::set_num_threads(cfg.torch_threads);
+  nn::set_torch_threads(cfg.torch_threads);
   SimVecEnv env(cfg.env, "config.env");
   learn::IdentityActorInput input(env.spec(), "teacher");
   learn::PpoRunner runner(env, input, cfg.ppo, "config.ppo");
@@ -180,7 +181,7 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
 }
 
 void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
-  at::set_num_threads(cfg.torch_threads);
+  nn::set_torch_threads(cfg.torch_threads);
   json meta;
   learn::ActorCritic model = learn::load_policy(cfg.checkpoint, &meta);
   json results = json::array();

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <dlfcn.h>
+
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -12,6 +15,7 @@
 #include "engine/core/fs.h"
 #include "engine/jobs/registry.h"
 #include "engine/learn/checkpoint.h"
+#include "engine/nn/threads.h"
 
 namespace reorient {
 namespace {
@@ -130,7 +134,13 @@ TEST(PolicyJobs, TeacherTrainsAndEvaluatesOnTheHand) {
                    {"ppo", {{"policy", {{"actor_hidden", {16}}, {"critic_hidden", {16}}}},
                             {"runner", {{"iterations", 2}, {"num_steps_per_env", 8}}}}}}}});
   MemoryContext tctx(fs::temp_directory_path() / "reorient_policy_train_job");
+  // OpenBLAS's own pool is set to one thread by the job (a pool of two made policy.eval's
+  // results depend on OMP_NUM_THREADS: 96 vs 97 successes of one checkpoint).
+  using GetThreads = int (*)();
+  auto* blas_threads = reinterpret_cast<GetThreads>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
+  const bool openblas = nn::set_blas_threads(2) && blas_threads != nullptr;
   r.find("policy.train")->run(train.config, tctx);
+  if (openblas && std::getenv("OPENBLAS_NUM_THREADS") == nullptr) EXPECT_EQ(blas_threads(), 1);
   const auto ckpt = tctx.artifacts_dir() / "policy.pt";
   ASSERT_TRUE(fs::exists(ckpt));
   const json meta = learn::read_checkpoint_meta(ckpt);
