@@ -118,15 +118,82 @@ std::vector<double> ticks(double lo, double hi, int target) {
   return out;
 }
 
+namespace {
+
+/// Where a figure's data lands: the plot area and the data ranges it shows.
+struct Layout {
+  cv::Rect area;
+  std::array<double, 2> xr, yr;
+  double px(double x) const { return area.x + (x - xr[0]) / (xr[1] - xr[0]) * area.width; }
+  double py(double y) const {
+    return area.y + area.height - (y - yr[0]) / (yr[1] - yr[0]) * area.height;
+  }
+  cv::Point pt(double x, double y) const { return {cvRound(px(x)), cvRound(py(y))}; }
+};
+
+Layout layout_of(const Figure& f) {
+  const int left = 80, right = 20, top = f.title.empty() ? 20 : 45, bottom = 60;
+  return {cv::Rect(left, top, f.width - left - right, f.height - top - bottom),
+          f.xlim ? *f.xlim : range_of(f.series, true), f.ylim ? *f.ylim : range_of(f.series, false)};
+}
+
+constexpr double kLegendFont = 0.42;
+
+/// Data drawn inside `box`: every point, and 8 samples along each line segment.
+int data_inside(const Figure& f, const Layout& l, const cv::Rect& box) {
+  int n = 0;
+  for (const auto& s : f.series) {
+    const std::size_t m = std::min(s.x.size(), s.y.size());
+    for (std::size_t i = 0; i < m; ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+      n += box.contains(l.pt(s.x[i], s.y[i]));
+      if (s.style == Series::Style::kPoints || i + 1 >= m || !std::isfinite(s.x[i + 1]) ||
+          !std::isfinite(s.y[i + 1]))
+        continue;
+      for (int k = 1; k < 8; ++k) {
+        const double t = k / 8.0;
+        n += box.contains(l.pt(s.x[i] + t * (s.x[i + 1] - s.x[i]), s.y[i] + t * (s.y[i + 1] - s.y[i])));
+      }
+    }
+  }
+  return n;
+}
+
+}  // namespace
+
+cv::Rect legend_box(const Figure& f) {
+  const Layout l = layout_of(f);
+  int w = 0, h = 0;
+  for (const auto& s : f.series) {
+    if (s.name.empty()) continue;
+    int base = 0;
+    const cv::Size sz = cv::getTextSize(s.name, kFont, kLegendFont, 1, &base);
+    w = std::max(w, sz.width + 40);
+    h += sz.height + 10;
+  }
+  if (w == 0) return {};
+  const cv::Rect& a = l.area;
+  const int x0 = a.x + 6, x1 = a.x + a.width - 6 - w, y0 = a.y + 8, y1 = a.y + a.height - 6 - h;
+  // The corner hiding the least data; ties go to top-left, top-right, bottom-left, bottom-right.
+  cv::Rect best;
+  int fewest = std::numeric_limits<int>::max();
+  for (const cv::Point c : {cv::Point(x0, y0), cv::Point(x1, y0), cv::Point(x0, y1), cv::Point(x1, y1)}) {
+    const cv::Rect box(c.x, c.y, w, h);
+    // Data within a marker's size of the box counts: lines and markers are drawn that wide.
+    const int n = data_inside(f, l, cv::Rect(box.x - 8, box.y - 8, box.width + 16, box.height + 16));
+    if (n < fewest) fewest = n, best = box;
+  }
+  return best;
+}
+
 cv::Mat render(const Figure& f) {
   cv::Mat img(f.height, f.width, CV_8UC3, kWhite);
-  const int left = 80, right = 20, top = f.title.empty() ? 20 : 45, bottom = 60;
-  const cv::Rect area(left, top, f.width - left - right, f.height - top - bottom);
-  const auto xr = f.xlim ? *f.xlim : range_of(f.series, true);
-  const auto yr = f.ylim ? *f.ylim : range_of(f.series, false);
-  auto px = [&](double x) { return area.x + (x - xr[0]) / (xr[1] - xr[0]) * area.width; };
-  auto py = [&](double y) { return area.y + area.height - (y - yr[0]) / (yr[1] - yr[0]) * area.height; };
-  auto pt = [&](double x, double y) { return cv::Point(cvRound(px(x)), cvRound(py(y))); };
+  const Layout l = layout_of(f);
+  const cv::Rect area = l.area;
+  const auto xr = l.xr, yr = l.yr;
+  auto px = [&](double x) { return l.px(x); };
+  auto py = [&](double y) { return l.py(y); };
+  auto pt = [&](double x, double y) { return l.pt(x, y); };
   // Everything a series draws is clipped to the plot area.
   auto seg = [&](cv::Point a, cv::Point b, cv::Scalar c, int w) {
     if (cv::clipLine(area, a, b)) cv::line(img, a, b, c, w, cv::LINE_AA);
@@ -175,19 +242,21 @@ cv::Mat render(const Figure& f) {
   if (!f.title.empty()) text(img, f.title, {f.width / 2, 12}, 0.6, 1, 2);
   text(img, f.xlabel, {area.x + area.width / 2, f.height - 12}, 0.5, 1, 0);
   vertical_text(img, f.ylabel, {18, area.y + area.height / 2}, 0.5);
-  // Legend (top-left inside the plot).
-  int ly = area.y + 10;
+  // Legend: in the corner of the plot area that hides the least data (legend_box).
+  const cv::Rect box = legend_box(f);
+  int ly = box.y + 2;
   for (std::size_t si = 0; si < f.series.size(); ++si) {
     const Series& s = f.series[si];
     if (s.name.empty()) continue;
     const cv::Scalar c = bgr(s.rgb ? *s.rgb : palette(static_cast<int>(si)));
     int base = 0;
-    const cv::Size sz = cv::getTextSize(s.name, kFont, 0.42, 1, &base);
-    cv::rectangle(img, cv::Rect(area.x + 6, ly - 2, sz.width + 40, sz.height + 8), kWhite, cv::FILLED);
+    const cv::Size sz = cv::getTextSize(s.name, kFont, kLegendFont, 1, &base);
+    const int lx = box.x;
+    cv::rectangle(img, cv::Rect(lx, ly - 2, box.width, sz.height + 10), kWhite, cv::FILLED);
     if (s.style != Series::Style::kPoints)
-      cv::line(img, {area.x + 10, ly + sz.height / 2 + 2}, {area.x + 30, ly + sz.height / 2 + 2}, c, 2, cv::LINE_AA);
-    if (s.style != Series::Style::kLine) marker(img, {area.x + 20, ly + sz.height / 2 + 2}, s.marker, c);
-    text(img, s.name, {area.x + 36, ly + sz.height + 1}, 0.42);
+      cv::line(img, {lx + 4, ly + sz.height / 2 + 2}, {lx + 24, ly + sz.height / 2 + 2}, c, 2, cv::LINE_AA);
+    if (s.style != Series::Style::kLine) marker(img, {lx + 14, ly + sz.height / 2 + 2}, s.marker, c);
+    text(img, s.name, {lx + 30, ly + sz.height + 1}, kLegendFont);
     ly += sz.height + 10;
   }
   return img;

@@ -38,6 +38,9 @@ struct Figure {
 
 /// Renders the figure (BGR image). Empty series are skipped; an all-empty figure still draws axes.
 cv::Mat render(const Figure& figure);
+/// Where render() puts the legend (empty when no series has a name): the corner of the plot
+/// area whose box covers the fewest data points and line samples, top-left on a tie.
+cv::Rect legend_box(const Figure& figure);
 
 struct HeatMap {
   std::string title, xlabel, ylabel, colorbar_label;

@@ -68,6 +68,43 @@ TEST(Plot, OutOfRangeDataIsClipped) {
   EXPECT_GT(count_colour(img, {0, 200, 0}), 100);
 }
 
+// Curves that run along the top of the plot (the same-axis cosines, all near 1) must not be
+// hidden behind the legend: it moves to a corner where there is no data.
+TEST(Plot, LegendGoesWhereItHidesNoData) {
+  Figure f;
+  f.ylim = std::array<double, 2>{-1, 1};
+  const std::array<int, 3> colours[] = {{200, 0, 0}, {0, 160, 0}, {0, 0, 200}};
+  for (int k = 0; k < 3; ++k) {
+    Series s;
+    s.name = "axis " + std::to_string(k) + ": angle vs previous";
+    for (int i = 0; i < 18; ++i) s.x.push_back(20 + 10 * i), s.y.push_back(0.995);
+    s.rgb = colours[k];
+    f.series.push_back(s);
+  }
+  const cv::Rect box = legend_box(f);
+  EXPECT_GT(box.y, f.height / 2) << "legend over the curves at the top";
+  // The curve's left end (the first points, where a top-left legend would sit) is visible.
+  const cv::Mat img = render(f);
+  const cv::Mat top_left = img(cv::Rect(80, 10, (f.width - 100) / 4, 40));
+  EXPECT_GT(count_colour(top_left, colours[2]), 40);
+
+  // Data everywhere but the bottom-right: the legend goes there.
+  Figure g;
+  Series d;
+  d.name = "d";
+  d.style = Series::Style::kPoints;
+  for (int i = 0; i <= 20; ++i)
+    for (int j = 0; j <= 20; ++j)
+      if (i < 14 || j > 6) d.x.push_back(i), d.y.push_back(j);
+  g.series.push_back(d);
+  const cv::Rect corner = legend_box(g);
+  EXPECT_GT(corner.x, g.width / 2);
+  EXPECT_GT(corner.y, g.height / 2);
+  // No named series: no legend.
+  g.series[0].name.clear();
+  EXPECT_TRUE(legend_box(g).empty());
+}
+
 TEST(Plot, HeatMapUsesBlueForLowAndRedForHigh) {
   HeatMap m;
   m.x = {0, 1};
