@@ -191,9 +191,6 @@ cv::Mat render(const Figure& f) {
   const Layout l = layout_of(f);
   const cv::Rect area = l.area;
   const auto xr = l.xr, yr = l.yr;
-  auto px = [&](double x) { return l.px(x); };
-  auto py = [&](double y) { return l.py(y); };
-  auto pt = [&](double x, double y) { return l.pt(x, y); };
   // Everything a series draws is clipped to the plot area.
   auto seg = [&](cv::Point a, cv::Point b, cv::Scalar c, int w) {
     if (cv::clipLine(area, a, b)) cv::line(img, a, b, c, w, cv::LINE_AA);
@@ -203,13 +200,13 @@ cv::Mat render(const Figure& f) {
   const auto xt = ticks(xr[0], xr[1]), yt = ticks(yr[0], yr[1]);
   const double xstep = xt.size() > 1 ? xt[1] - xt[0] : 1, ystep = yt.size() > 1 ? yt[1] - yt[0] : 1;
   for (double v : xt) {
-    const int x = cvRound(px(v));
+    const int x = cvRound(l.px(v));
     cv::line(img, {x, area.y}, {x, area.y + area.height}, kGrid, 1);
     cv::line(img, {x, area.y + area.height}, {x, area.y + area.height + 5}, kInk, 1);
     text(img, fmt(v, xstep), {x, area.y + area.height + 8}, 0.42, 1, 2);
   }
   for (double v : yt) {
-    const int y = cvRound(py(v));
+    const int y = cvRound(l.py(v));
     cv::line(img, {area.x, y}, {area.x + area.width, y}, kGrid, 1);
     cv::line(img, {area.x - 5, y}, {area.x, y}, kInk, 1);
     text(img, fmt(v, ystep), {area.x - 8, y}, 0.42, 2, 1);
@@ -218,7 +215,7 @@ cv::Mat render(const Figure& f) {
   if (f.diagonal) {
     const double lo = std::max(xr[0], yr[0]), hi = std::min(xr[1], yr[1]);
     for (double t = lo; t < hi; t += (hi - lo) / 40)
-      seg(pt(t, t), pt(std::min(hi, t + (hi - lo) / 80), std::min(hi, t + (hi - lo) / 80)),
+      seg(l.pt(t, t), l.pt(std::min(hi, t + (hi - lo) / 80), std::min(hi, t + (hi - lo) / 80)),
           cv::Scalar(150, 150, 150), 1);
   }
   for (std::size_t si = 0; si < f.series.size(); ++si) {
@@ -228,14 +225,14 @@ cv::Mat render(const Figure& f) {
     for (std::size_t i = 0; i < n; ++i) {
       if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
       if (i < s.yerr.size() && std::isfinite(s.yerr[i]) && s.yerr[i] > 0) {
-        seg(pt(s.x[i], s.y[i] - s.yerr[i]), pt(s.x[i], s.y[i] + s.yerr[i]), c, 1);
+        seg(l.pt(s.x[i], s.y[i] - s.yerr[i]), l.pt(s.x[i], s.y[i] + s.yerr[i]), c, 1);
         for (double e : {-s.yerr[i], s.yerr[i]})
-          seg(pt(s.x[i], s.y[i] + e) - cv::Point(4, 0), pt(s.x[i], s.y[i] + e) + cv::Point(4, 0), c, 1);
+          seg(l.pt(s.x[i], s.y[i] + e) - cv::Point(4, 0), l.pt(s.x[i], s.y[i] + e) + cv::Point(4, 0), c, 1);
       }
       if (s.style != Series::Style::kPoints && i + 1 < n && std::isfinite(s.x[i + 1]) && std::isfinite(s.y[i + 1]))
-        seg(pt(s.x[i], s.y[i]), pt(s.x[i + 1], s.y[i + 1]), c, 2);
-      if (s.style != Series::Style::kLine && inside(pt(s.x[i], s.y[i])))
-        marker(img, pt(s.x[i], s.y[i]), s.marker, c);
+        seg(l.pt(s.x[i], s.y[i]), l.pt(s.x[i + 1], s.y[i + 1]), c, 2);
+      if (s.style != Series::Style::kLine && inside(l.pt(s.x[i], s.y[i])))
+        marker(img, l.pt(s.x[i], s.y[i]), s.marker, c);
     }
   }
   cv::rectangle(img, area, kInk, 1);
