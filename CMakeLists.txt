@@ -19,6 +19,10 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Torch REQUIRED)
+# at::parallel_for and at::parallel_reduce are header templates that run their body serially
+# unless the including file is compiled with OpenMP (ATen/ParallelOpenMP.h tests _OPENMP), so
+# every target is built with it: the same libgomp that Debian's libtorch already links.
+find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(SQLite3 REQUIRED)
@@ -34,7 +38,7 @@ set(REORIENT_BULLET_LIBS BulletDynamics BulletCollision LinearMath)
 # --- the engine: one static library per module, dependencies pointing one way ---------------
 # core <- geometry <- assets, plot, nn <- render, sim, learn <- eval <- diagnostics <- jobs.  No HTTP, no SQL in engine/.
 include(cmake/ReorientModule.cmake)
-reorient_module(core DEPS Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
+reorient_module(core DEPS Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads OpenMP::OpenMP_CXX)
 target_compile_definitions(reorient_core PUBLIC REORIENT_VERSION="${PROJECT_VERSION}")
 reorient_module(geometry DEPS reorient_core)
 reorient_module(assets DEPS reorient_geometry ${OpenCV_LIBS})
