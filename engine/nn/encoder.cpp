@@ -2,8 +2,10 @@
 
 #include <cmath>
 
+#include "engine/nn/batch_norm_relu.h"
 #include "engine/nn/metric_loss.h"
 #include "engine/nn/pointnet2_ops.h"
+#include "engine/nn/row_parallel_linear.h"
 
 namespace reorient::nn {
 namespace {
@@ -184,20 +186,43 @@ std::pair<torch::Tensor, torch::Tensor> SetAbstractionImpl::forward(const torch:
   const torch::nn::LinearImpl& first = *mlp_[0]->as<torch::nn::LinearImpl>();
   const torch::Tensor& w = first.weight;  // (C₁, 3 + C)
   const torch::Tensor table = feature_width > 0 ? torch::cat({xyz, features}, 2) : xyz;
-  const torch::Tensor per_point = torch::matmul(table, w.t());                   // (B, N, C₁)
+  const torch::Tensor per_point =  // (B, N, C₁)
+      row_parallel_linear(table.reshape({-1, table.size(2)}), w).view({batch, -1, w.size(0)});
   torch::Tensor per_centre = torch::matmul(centres, w.narrow(1, 0, 3).t());      // (B, M, C₁)
   if (first.bias.defined()) per_centre = per_centre - first.bias;
   const int64_t width1 = w.size(0);
   torch::Tensor h = (gather_points(per_point, neighbours) - per_centre.unsqueeze(2))
                         .view({batch * m * k, width1});
-  for (auto it = mlp_->begin() + 1; it != mlp_->end(); ++it) h = it->forward(h);
-  // Max over the neighbours with the arg-max kept: its backward scatters each gradient to one
-  // slot, where amax's compares the whole (B, M, K, C) input with the result and divides by the
-  // tie count (measured: amax's backward was the largest single cost of a small-preset training
-  // step). Ties are padding slots (copies of one source point, whose gradients the gather's
-  // backward sums anyway) or ReLU zeros (whose gradient the ReLU masks), so the gradient
-  // reaching the parameters and inputs is the same.
-  h = std::get<0>(h.view({batch, m, k, config_.mlp.back()}).max(2));
+  // The later layers: Linear with its rows split over torch's threads (row_parallel_linear.h;
+  // OpenBLAS itself runs on one), then BatchNorm + ReLU fused (batch_norm_relu.h), on the last
+  // layer together with the max over the K neighbours; without BatchNorm, bias + ReLU.
+  const std::size_t modules = mlp_->size();
+  bool pooled = false;
+  for (std::size_t i = 1; i < modules; ++i) {
+    const std::shared_ptr<torch::nn::Module> module = mlp_->ptr(i);
+    if (const auto* linear = module->as<torch::nn::LinearImpl>()) {
+      h = row_parallel_linear(h, linear->weight);
+      if (linear->bias.defined()) h = h + linear->bias;
+    } else if (auto* bn = module->as<torch::nn::BatchNorm1dImpl>()) {
+      TORCH_INTERNAL_ASSERT(i + 1 < modules && mlp_->ptr(i + 1)->as<torch::nn::ReLUImpl>(),
+                            "SetAbstraction: BatchNorm not followed by ReLU");
+      pooled = i + 2 == modules;  // BatchNorm, ReLU end the MLP: the stage's last layer
+      h = pooled ? batch_norm_relu_max(h, *bn, k) : batch_norm_relu(h, *bn);
+      ++i;  // the ReLU is done
+    } else {
+      h = (mlp_->begin() + static_cast<std::ptrdiff_t>(i))->forward(h);
+    }
+  }
+  if (pooled) {
+    h = h.view({batch, m, config_.mlp.back()});
+  } else {
+    // Max over the neighbours with the arg-max kept: its backward scatters each gradient to one
+    // slot, where amax's compares the whole (B, M, K, C) input with the result and divides by
+    // the tie count. Ties are padding slots (copies of one source point, whose gradients the
+    // gather's backward sums anyway) or ReLU zeros (whose gradient the ReLU masks), so the
+    // gradient reaching the parameters and inputs is the same.
+    h = std::get<0>(h.view({batch, m, k, config_.mlp.back()}).max(2));
+  }
   return {centres, h};
 }
 

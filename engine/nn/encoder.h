@@ -36,7 +36,9 @@
 //          policy's 395-d observation is unchanged).
 // The first shared-MLP layer of each stage is applied to the N points and M centres before the
 // gather (the layer is linear, so this is the same function; encoder.cpp), which removes 38 % of
-// the small preset's multiply-adds; encoder_macs() still counts the reference's order.
+// the small preset's multiply-adds; encoder_macs() still counts the reference's order. The later
+// layers run through row_parallel_linear.h (the GEMM's rows split over torch's threads) and
+// batch_norm_relu.h (BatchNorm + ReLU fused, on a stage's last layer with the max over K).
 // Measured on the 2-core development machine (`reorient bench encoder --presets small
 // --batches 16,64 --seconds 3`, quiet machine): small-preset training 289 clouds/s at batch 64
 // (1.58x the PyTorch baseline with tuned malloc, 2.93x with stock malloc), inference 707
