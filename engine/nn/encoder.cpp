@@ -81,11 +81,11 @@ EncoderConfig encoder_preset(const std::string& name, const std::string& field) 
   if (name == "paper") return EncoderConfig{};
   if (name == "small") {
     EncoderConfig c;
-    c.num_points = 256;
+    c.num_points = 512;
     c.stages = {
-        {0.5, 0.25, 32, {6, 16, 16}},
-        {0.5, 0.50, 32, {19, 32, 32}},
-        {0.5, 0.70, 32, {35, 48, 128}},
+        {0.5, 0.20, 32, {6, 16, 16}},
+        {0.5, 0.40, 32, {19, 32, 32}},
+        {0.5, 0.60, 32, {35, 48, 128}},
         {0.5, 1.00, 32, {131, 128, 128}},
     };
     c.head = {128, 128};

@@ -28,12 +28,14 @@
 //
 // Cost per cloud (shared-MLP and head multiply-accumulates, encoder_macs()):
 //   paper  3,721,035,776 MACs ≈ 7.4 GFLOP forward (stage 4 alone is 58 %).
-//   small  29,802,496 MACs ≈ 60 MFLOP forward, 125× cheaper; sized to train in minutes on 2 CPU
-//          cores: 256 points, ratio 0.5 (-> 128, 64, 32, 16 centres), K = 32, radii (0.25, 0.5,
-//          0.7, 1.0) -- larger than the paper's because the 4× sparser cloud has ≈2× the point
+//   small  59,572,224 MACs ≈ 119 MFLOP forward, 62× cheaper; sized to train in minutes on 2 CPU
+//          cores: 512 points, ratio 0.5 (-> 256, 128, 64, 32 centres), K = 32, radii (0.2, 0.4,
+//          0.6, 1.0) -- larger than the paper's because the 2× sparser cloud has ≈1.4× the point
 //          spacing -- MLPs (6, 16, 16), (19, 32, 32), (35, 48, 128), (131, 128, 128) (the paper's
 //          widths ÷4), mean pooling, head 128->128->128 (the embedding stays 128-d, so the
-//          policy's 395-d observation is unchanged).
+//          policy's 395-d observation is unchanged). At 256 points the same network reached a
+//          held-out r of only 0.89 (the tuna can's orientation cue, a thin lid rim, was not
+//          resolved); 512 points reached 0.90-0.94 (README).
 // The first shared-MLP layer of each stage is applied to the N points and M centres before the
 // gather (the layer is linear, so this is the same function; encoder.cpp), which removes 38 % of
 // the small preset's multiply-adds; encoder_macs() still counts the reference's order. The later

@@ -56,7 +56,7 @@ TEST(EncoderConfig, PaperPresetIsTheAppendixArchitecture) {
   EXPECT_EQ(c.head, (std::vector<int>{256, 128}));
   EXPECT_EQ(c.embedding_dim, 128);
   EXPECT_EQ(encoder_macs(c), 3721035776LL);
-  EXPECT_EQ(encoder_macs(encoder_preset("small")), 29802496LL);
+  EXPECT_EQ(encoder_macs(encoder_preset("small")), 59572224LL);
 }
 
 TEST(EncoderConfig, UnknownPresetListsTheValidNames) {
@@ -158,7 +158,7 @@ TEST(PointNet2Encoder, PaperPresetShape) {
 TEST(PointNet2Encoder, SmallPresetIsDeterministicAndScaleInvariant) {
   torch::manual_seed(3);
   PointNet2Encoder encoder(encoder_preset("small"));
-  const torch::Tensor points = random_clouds(3, 256);
+  const torch::Tensor points = random_clouds(3, 512);
   const torch::Tensor z_train = encoder->forward(points);
   EXPECT_EQ(z_train.sizes(), (std::vector<int64_t>{3, 128}));
   EXPECT_TRUE(torch::equal(encoder->forward(points), z_train));
@@ -190,7 +190,7 @@ TEST(PointNet2Encoder, MaxPoolingAndNoBatchNormBuild) {
   c.pooling = "max";
   c.batch_norm = false;
   PointNet2Encoder encoder(c);
-  const torch::Tensor z = encoder->forward(random_clouds(2, 256));
+  const torch::Tensor z = encoder->forward(random_clouds(2, 512));
   EXPECT_EQ(z.sizes(), (std::vector<int64_t>{2, 128}));
   EXPECT_TRUE(torch::isfinite(z).all().item<bool>());
 }
