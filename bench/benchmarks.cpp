@@ -20,11 +20,12 @@ const std::vector<Benchmark>& all() {
        bench_sample},
       {"encoder",
        "reorient bench encoder [--presets small,paper] [--batches 1,2,4,...] [--seconds 1]\n"
-       "                      [--modes train,infer] [--no-baseline]\n"
+       "                      [--modes train,infer] [--repeats 3] [--no-baseline]\n"
        "  PointNet++ encoder training and inference clouds/s per preset and batch size, the\n"
        "  achieved GFLOP/s against the measured sgemm rate, and the pure-PyTorch baseline\n"
-       "  (bench/encoder_baseline.py) with stock and tuned malloc. REORIENT_STOCK_MALLOC=1 runs\n"
-       "  the C++ side with stock malloc too.",
+       "  (bench/encoder_baseline.py) with stock and tuned malloc, timed in turn for --repeats\n"
+       "  rounds, each side keeping its fastest. REORIENT_STOCK_MALLOC=1 runs the C++ side with\n"
+       "  stock malloc too.",
        bench_encoder},
       {"tsne", "reorient bench tsne [--n 5000] [--dims 128]: t-SNE seconds, KL", bench_tsne},
       {"render", "reorient bench render [--envs 1,16,64,256] [--seconds 1] [--points 1024]\n  fused clouds/s (3 RGB-D cameras 128x128 per env), draw/read-back/unproject/resample split", bench_render},

@@ -104,6 +104,7 @@ int bench_encoder(const std::vector<std::string>& args) {
   std::vector<int> batches_small = {1, 2, 4, 8, 16, 32, 64};
   std::vector<int> batches_paper = {1, 4, 16};
   double seconds = 1.0;
+  int repeats = 3;
   bool baseline = true;
   std::vector<std::string> modes = {"train", "infer"};
   for (std::size_t i = 0; i < args.size(); ++i) {
@@ -114,6 +115,7 @@ int bench_encoder(const std::vector<std::string>& args) {
     if (args[i] == "--presets") presets = parse_words(next());
     else if (args[i] == "--batches") batches_small = batches_paper = parse_list(next());
     else if (args[i] == "--seconds") seconds = std::stod(next());
+    else if (args[i] == "--repeats") repeats = std::max(1, std::stoi(next()));
     else if (args[i] == "--modes") modes = parse_words(next());
     else if (args[i] == "--no-baseline") baseline = false;
     else {
@@ -136,20 +138,31 @@ int bench_encoder(const std::vector<std::string>& args) {
       const bool train = mode == "train";
       for (int batch : preset == "paper" ? batches_paper : batches_small) {
         if (train && batch < 2) continue;
-        const double s = time_cpp(cfg, batch, train, seconds);
+        // The C++ side and the baselines are timed in turn, `repeats` rounds, and each keeps
+        // its fastest round: on a shared VM a round can lose a core to another tenant, and
+        // the fastest is the least disturbed.
+        double s = 0, ps[2] = {-1, -1};
+        for (int r = 0; r < repeats; ++r) {
+          const double t = time_cpp(cfg, batch, train, seconds);
+          s = r == 0 ? t : std::min(s, t);
+          if (!baseline) continue;
+          for (int py_tuned = 0; py_tuned < 2; ++py_tuned) {
+            const double p = time_pytorch(arch, batch, train, seconds, py_tuned == 1);
+            if (p > 0) ps[py_tuned] = ps[py_tuned] > 0 ? std::min(ps[py_tuned], p) : p;
+          }
+        }
         // Training costs about 3x the forward FLOPs (forward + backward wrt inputs and weights).
         const double gflops = (train ? 3.0 : 1.0) * flop_fwd * batch / s / 1e9;
         json m = {{"preset", preset}, {"mode", mode}, {"batch", batch}, {"threads", threads},
-                  {"allocator", tuned ? "tuned" : "stock"},
+                  {"allocator", tuned ? "tuned" : "stock"}, {"repeats", repeats},
                   {"cpp_clouds_per_s", batch / s}, {"cpp_gflops", gflops},
                   {"fraction_of_sgemm", gflops / peak}};
         if (baseline) {
-          for (bool py_tuned : {false, true}) {
-            const double ps = time_pytorch(arch, batch, train, seconds, py_tuned);
-            const std::string key = py_tuned ? "pytorch_tuned" : "pytorch_stock";
-            if (ps > 0) {
-              m[key + "_clouds_per_s"] = batch / ps;
-              m["speedup_vs_" + key] = ps / s;
+          for (int py_tuned = 0; py_tuned < 2; ++py_tuned) {
+            const std::string key = py_tuned == 1 ? "pytorch_tuned" : "pytorch_stock";
+            if (ps[py_tuned] > 0) {
+              m[key + "_clouds_per_s"] = batch / ps[py_tuned];
+              m["speedup_vs_" + key] = ps[py_tuned] / s;
             } else {
               m[key + "_clouds_per_s"] = nullptr;
             }
