@@ -34,17 +34,18 @@
 //          spacing -- MLPs (6, 16, 16), (19, 32, 32), (35, 48, 128), (131, 128, 128) (the paper's
 //          widths ÷4), mean pooling, head 128->128->128 (the embedding stays 128-d, so the
 //          policy's 395-d observation is unchanged). At 256 points the same network reached a
-//          held-out r of only 0.89 (the tuna can's orientation cue, a thin lid rim, was not
-//          resolved); 512 points reached 0.90-0.94 (README).
+//          held-out r of only 0.89 (the tuna can at 0.84: its label, the cue to its rotation
+//          about the axis, was not resolved); 512 points reached 0.90-0.94 (README).
 // The first shared-MLP layer of each stage is applied to the N points and M centres before the
 // gather (the layer is linear, so this is the same function; encoder.cpp), which removes 38 % of
 // the small preset's multiply-adds; encoder_macs() still counts the reference's order. The later
 // layers run through row_parallel_linear.h (the GEMM's rows split over torch's threads) and
 // batch_norm_relu.h (BatchNorm + ReLU fused, on a stage's last layer with the max over K).
 // Measured on the 2-core development machine (`reorient bench encoder --presets small
-// --batches 16,64 --seconds 3`, quiet machine): small-preset training 289 clouds/s at batch 64
-// (1.58x the PyTorch baseline with tuned malloc, 2.93x with stock malloc), inference 707
-// clouds/s. Paper preset (earlier measurement, before those changes): forward + backward of 32
+// --batches 16,32,64 --modes train,infer --seconds 3 --repeats 3`): small-preset training 227-233
+// clouds/s at batch 16-64, 2.6-2.8x the PyTorch baseline with tuned malloc (2.9-14x with stock
+// malloc), 81-83 GFLOP/s, 0.8 of the machine's sgemm rate; inference 695-789 clouds/s, 4-5x.
+// Paper preset (an earlier measurement, before the kernels above): forward + backward of 32
 // clouds ≈ 32 s, 6.2 GB peak memory, ≈ 0.2 GB per cloud.
 //
 // Example:
