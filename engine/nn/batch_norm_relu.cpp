@@ -44,32 +44,40 @@ std::vector<double> combine(const std::vector<double>& partial, int64_t blocks, 
 // accumulation to stay exact to a few ulps, long enough to amortise the flush.
 constexpr int64_t kRowsPerFlush = 32;
 
-// Batch mean and biased variance per channel of y (R, C), one pass shifted by the first row.
-template <typename T>
-void batch_moments(const T* y, int64_t rows, int64_t c, double* mean, double* var) {
+// Two per-channel sums over the rows of an (R, C) problem -> (2, C). add_row(r, a, b) adds row
+// r's terms to the T accumulators a and b (C each), which are flushed into double every
+// kRowsPerFlush rows; the rows are split over threads and the blocks combined in order. Keeping
+// the inner loop all T is what lets the compiler vectorise it.
+template <typename T, class AddRow>
+std::vector<double> sum_over_rows(int64_t rows, int64_t c, const AddRow& add_row) {
   const int64_t blocks = blocks_for(rows, rows * c);
   std::vector<double> partial(static_cast<std::size_t>(blocks * 2 * c), 0.0);
   for_blocks(rows, blocks, [&](int64_t t, int64_t r0, int64_t r1) {
     std::vector<T> acc(static_cast<std::size_t>(2 * c));
-    T* __restrict__ a1 = acc.data();
-    T* __restrict__ a2 = a1 + c;
-    const T* __restrict__ first = y;
     double* s = partial.data() + t * 2 * c;
     for (int64_t f0 = r0; f0 < r1; f0 += kRowsPerFlush) {
       std::fill(acc.begin(), acc.end(), T(0));
       const int64_t f1 = std::min(r1, f0 + kRowsPerFlush);
-      for (int64_t r = f0; r < f1; ++r) {
+      for (int64_t r = f0; r < f1; ++r) add_row(r, acc.data(), acc.data() + c);
+      for (int64_t j = 0; j < 2 * c; ++j) s[j] += static_cast<double>(acc[j]);
+    }
+  });
+  return combine(partial, blocks, c);
+}
+
+// Batch mean and biased variance per channel of y (R, C), one pass shifted by the first row.
+template <typename T>
+void batch_moments(const T* y, int64_t rows, int64_t c, double* mean, double* var) {
+  const std::vector<double> s =
+      sum_over_rows<T>(rows, c, [&](int64_t r, T* __restrict__ a1, T* __restrict__ a2) {
         const T* __restrict__ row = y + r * c;
+        const T* __restrict__ first = y;
         for (int64_t j = 0; j < c; ++j) {
           const T d = row[j] - first[j];
           a1[j] += d;
           a2[j] += d * d;
         }
-      }
-      for (int64_t j = 0; j < 2 * c; ++j) s[j] += static_cast<double>(acc[j]);
-    }
-  });
-  const std::vector<double> s = combine(partial, blocks, c);
+      });
   for (int64_t j = 0; j < c; ++j) {
     const double m = s[j] / static_cast<double>(rows);
     mean[j] = static_cast<double>(y[j]) + m;
@@ -149,41 +157,26 @@ void forward_pooled(const T* y, int64_t groups, int64_t k, int64_t c, const Coef
   });
 }
 
-// Σ dz' and Σ dz'·x̂ per channel over the rows (dz' = dz where pre > 0, else 0). The inner loop
-// is all T, reads the coefficients through restrict-qualified locals and selects without a
-// branch, so it vectorises (ReLU's mask is a coin flip per element: a branch would mispredict).
+// Σ dz' and Σ dz'·x̂ per channel over the rows (dz' = dz where pre > 0, else 0). The select
+// has no branch: ReLU's mask is a coin flip per element, a branch would mispredict.
 template <typename T>
 std::vector<double> reduce_rows(const T* y, const T* dz, int64_t rows, int64_t c,
                                 const Coefficients<T>& co) {
-  const int64_t blocks = blocks_for(rows, rows * c);
-  std::vector<double> partial(static_cast<std::size_t>(blocks * 2 * c), 0.0);
-  for_blocks(rows, blocks, [&](int64_t t, int64_t r0, int64_t r1) {
-    std::vector<T> acc(static_cast<std::size_t>(2 * c));
-    T* __restrict__ ag = acc.data();
-    T* __restrict__ agx = ag + c;
-    double* sg = partial.data() + t * 2 * c;
-    const T* __restrict__ scale = co.scale.data();
-    const T* __restrict__ shift = co.shift.data();
-    const T* __restrict__ mean = co.mean.data();
-    const T* __restrict__ invstd = co.invstd.data();
-    for (int64_t f0 = r0; f0 < r1; f0 += kRowsPerFlush) {
-      std::fill(acc.begin(), acc.end(), T(0));
-      const int64_t f1 = std::min(r1, f0 + kRowsPerFlush);
-      for (int64_t r = f0; r < f1; ++r) {
-        const T* __restrict__ in = y + r * c;
-        const T* __restrict__ g = dz + r * c;
-        for (int64_t j = 0; j < c; ++j) {
-          const T pre = in[j] * scale[j] + shift[j];
-          const T gv = g[j];
-          const T gj = pre > T(0) ? gv : T(0);
-          ag[j] += gj;
-          agx[j] += gj * ((in[j] - mean[j]) * invstd[j]);
-        }
-      }
-      for (int64_t j = 0; j < 2 * c; ++j) sg[j] += static_cast<double>(acc[j]);
+  const T* __restrict__ scale = co.scale.data();
+  const T* __restrict__ shift = co.shift.data();
+  const T* __restrict__ mean = co.mean.data();
+  const T* __restrict__ invstd = co.invstd.data();
+  return sum_over_rows<T>(rows, c, [&](int64_t r, T* __restrict__ ag, T* __restrict__ agx) {
+    const T* __restrict__ in = y + r * c;
+    const T* __restrict__ g = dz + r * c;
+    for (int64_t j = 0; j < c; ++j) {
+      const T pre = in[j] * scale[j] + shift[j];
+      const T gv = g[j];
+      const T gj = pre > T(0) ? gv : T(0);
+      ag[j] += gj;
+      agx[j] += gj * ((in[j] - mean[j]) * invstd[j]);
     }
   });
-  return combine(partial, blocks, c);
 }
 
 // The same sums when dz reaches one row per group and channel (the pooled case).
