@@ -22,7 +22,8 @@ const std::vector<Benchmark>& all() {
        "reorient bench encoder [--presets small,paper] [--batches 1,2,4,...] [--seconds 1]\n"
        "                      [--modes train,infer] [--repeats 3] [--no-baseline]\n"
        "  PointNet++ encoder training and inference clouds/s per preset and batch size, the\n"
-       "  achieved GFLOP/s against the measured sgemm rate, and the pure-PyTorch baseline\n"
+       "  achieved GFLOP/s (counted in the reference's order) against the machine's sgemm rate\n"
+       "  (OpenBLAS on every core), and the pure-PyTorch baseline\n"
        "  (bench/encoder_baseline.py) with stock and tuned malloc, timed in turn for --repeats\n"
        "  rounds, each side keeping its fastest. REORIENT_STOCK_MALLOC=1 runs the C++ side with\n"
        "  stock malloc too.",

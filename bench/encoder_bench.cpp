@@ -89,11 +89,15 @@ double time_pytorch(const std::filesystem::path& arch, int batch, bool train, do
   }
 }
 
-double sgemm_gflops() {
+/// The machine's sgemm rate: a 1024² GEMM with OpenBLAS given every core for the measurement
+/// (the encoder itself keeps OpenBLAS on one thread and splits rows over torch's threads).
+double sgemm_gflops(int threads) {
   torch::NoGradGuard g;
   const int n = 1024;
   auto a = torch::randn({n, n}), b = torch::randn({n, n}), c = torch::empty({n, n});
+  nn::set_blas_threads(threads);
   const double s = time_per_call([&] { torch::mm_out(c, a, b); }, 0.5);
+  if (std::getenv("OPENBLAS_NUM_THREADS") == nullptr) nn::set_blas_threads(1);
   return 2.0 * n * n * n / s / 1e9;
 }
 
@@ -125,8 +129,8 @@ int bench_encoder(const std::vector<std::string>& args) {
   }
   const bool tuned = std::getenv("REORIENT_STOCK_MALLOC") == nullptr;
   const int threads = nn::set_torch_threads(0);
-  const double peak = sgemm_gflops();
-  emit("encoder", json{{"measure", "sgemm"}, {"n", 1024}, {"threads", at::get_num_threads()}, {"gflops", peak}});
+  const double peak = sgemm_gflops(threads);
+  emit("encoder", json{{"measure", "sgemm"}, {"n", 1024}, {"threads", threads}, {"gflops", peak}});
   const auto dir = std::filesystem::temp_directory_path() / ("reorient_bench_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   for (const auto& preset : presets) {
@@ -151,7 +155,10 @@ int bench_encoder(const std::vector<std::string>& args) {
             if (p > 0) ps[py_tuned] = ps[py_tuned] > 0 ? std::min(ps[py_tuned], p) : p;
           }
         }
-        // Training costs about 3x the forward FLOPs (forward + backward wrt inputs and weights).
+        // FLOPs in the reference's order (encoder_macs: the first layer of a stage applied to
+        // every neighbourhood row, which encoder.cpp does not do), so the fraction of sgemm can
+        // exceed 1 where that layer dominates (the paper preset's stage 4). Training costs about
+        // 3x the forward FLOPs (forward + backward wrt inputs and weights).
         const double gflops = (train ? 3.0 : 1.0) * flop_fwd * batch / s / 1e9;
         json m = {{"preset", preset}, {"mode", mode}, {"batch", batch}, {"threads", threads},
                   {"allocator", tuned ? "tuned" : "stock"}, {"repeats", repeats},

@@ -44,7 +44,8 @@
 // Measured on the 2-core development machine (`reorient bench encoder --presets small
 // --batches 16,32,64 --modes train,infer --seconds 3 --repeats 3`): small-preset training 227-233
 // clouds/s at batch 16-64, 2.6-2.8x the PyTorch baseline with tuned malloc (2.9-14x with stock
-// malloc), 81-83 GFLOP/s, 0.8 of the machine's sgemm rate; inference 695-789 clouds/s, 4-5x.
+// malloc), 81-83 GFLOP/s counted in the reference's order, about 0.45 of the machine's sgemm rate
+// (175-195 GFLOP/s with OpenBLAS on both cores); inference 695-789 clouds/s, 4-5x.
 // Paper preset (an earlier measurement, before the kernels above): forward + backward of 32
 // clouds ≈ 32 s, 6.2 GB peak memory, ≈ 0.2 GB per cloud.
 //
