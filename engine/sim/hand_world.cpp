@@ -5,7 +5,6 @@
 #include <BulletDynamics/Featherstone/btMultiBody.h>
 #include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
-#include <BulletDynamics/Featherstone/btMultiBodyJointMotor.h>
 #include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
 
 #include <algorithm>
@@ -13,6 +12,7 @@
 #include <stdexcept>
 
 #include "engine/core/error.h"
+#include "engine/sim/joint_drives.h"
 
 namespace reorient {
 namespace {
@@ -123,7 +123,7 @@ struct HandWorld::Bullet {
   std::unique_ptr<btMultiBody> body;
   std::vector<std::unique_ptr<btCollisionShape>> shapes;
   std::vector<std::unique_ptr<btMultiBodyLinkCollider>> colliders;
-  std::vector<std::unique_ptr<btMultiBodyJointMotor>> motors;
+  std::unique_ptr<JointDrives> drives;
   std::unique_ptr<btCollisionShape> object_shape;
   std::unique_ptr<btRigidBody> object;
   btAlignedObjectArray<btQuaternion> scratch_q;
@@ -131,7 +131,7 @@ struct HandWorld::Bullet {
 
   ~Bullet() {
     if (!world) return;
-    for (auto& m : motors) world->removeMultiBodyConstraint(m.get());
+    if (drives) world->removeMultiBodyConstraint(drives.get());
     for (auto& c : colliders) world->removeCollisionObject(c.get());
     if (object && object->getBroadphaseHandle()) world->removeRigidBody(object.get());
     world->removeMultiBody(body.get());
@@ -195,12 +195,11 @@ HandWorld::HandWorld(const HandModel& model, const Eigen::Isometry3d& base,
     b.world->addCollisionObject(col.get(), chain_bit(l.chain), collision_mask(l));
     b.body->getLink(i).m_collider = col.get();
     b.colliders.push_back(std::move(col));
-
-    auto motor = std::make_unique<btMultiBodyJointMotor>(b.body.get(), i, btScalar(0),
-                                                         btScalar(l.effort * params.dt));
-    b.world->addMultiBodyConstraint(motor.get());
-    b.motors.push_back(std::move(motor));
   }
+  std::vector<double> max_impulse(n);
+  for (int i = 0; i < n; ++i) max_impulse[i] = model.links[i].effort * params.dt;
+  b.drives = std::make_unique<JointDrives>(b.body.get(), max_impulse);
+  b.world->addMultiBodyConstraint(b.drives.get());
   b.refresh_kinematics();
 
   // The object.
@@ -319,13 +318,13 @@ void HandWorld::step() {
     if (coupled[j]) continue;
     const double e = targets_[j] - b.body->getJointPos(j);
     const double v = stiffness_[j] * e / (stiffness_[j] * dt + damping_[j]);
-    b.motors[j]->setVelocityTarget(btScalar(limited(j, v)), 1);
+    b.drives->set_velocity_target(j, limited(j, v));
   }
   for (const auto& [d, m] : model_.coupled) {
     const double qd = b.body->getJointPos(d), qm = b.body->getJointPos(m);
     const double v = stiffness_[m] * (targets_[m] - qd) / (stiffness_[m] * dt + damping_[m]) +
                      kTendonStiffness * (qm - qd) / (kTendonStiffness * dt + kTendonDamping);
-    b.motors[d]->setVelocityTarget(btScalar(limited(d, v)), 1);
+    b.drives->set_velocity_target(d, limited(d, v));
   }
   b.world->stepSimulation(btScalar(dt), 0, btScalar(dt));
   timers_.solver += seconds_since(t0) - (timers_.collision - collision0);

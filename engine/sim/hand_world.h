@@ -7,6 +7,8 @@
 // velocity the implicit PD reaches when the link inertia is negligible (it is: 1e-6 kg m^2 against
 // D dt ~ 1e-3):  v* = K (q* - q) / (K dt + D), with the impulse bounded by effort * dt. Under
 // load the drive is stiffer than PhysX's spring until the effort limit (deviation, documented).
+// The drive rows are Bullet's joint-motor rows, built by JointDrives (joint_drives.h) at half
+// the cost of a physics step.
 // Coupled distal joints (J1) get the middle joint's command plus a tendon term of IsaacLab's
 // tendon stiffness 30 / damping 0.1 pulling J1 onto J2.
 //
