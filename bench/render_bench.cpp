@@ -14,6 +14,7 @@ int bench_render(const std::vector<std::string>& args) {
   std::vector<int> env_counts = {1, 16, 64, 256};
   double seconds = 1.0;
   int points = 1024;
+  std::vector<std::string> objects = object_names();
   for (std::size_t i = 0; i + 1 < args.size(); i += 2) {
     if (args[i] == "--envs") {
       env_counts.clear();
@@ -24,6 +25,11 @@ int bench_render(const std::vector<std::string>& args) {
       seconds = std::stod(args[i + 1]);
     } else if (args[i] == "--points") {
       points = std::stoi(args[i + 1]);
+    } else if (args[i] == "--objects") {
+      objects.clear();
+      std::stringstream ss(args[i + 1]);
+      std::string tok;
+      while (std::getline(ss, tok, ',')) objects.push_back(tok);
     } else {
       std::fprintf(stderr, "bench render: unknown option %s\n", args[i].c_str());
       return 2;
@@ -40,7 +46,7 @@ int bench_render(const std::vector<std::string>& args) {
   Renderer renderer(ctx.get());
   std::vector<int> ids;
   std::vector<const Mesh*> meshes;
-  for (const auto& name : object_names()) {
+  for (const auto& name : objects) {
     ids.push_back(renderer.add_mesh(library_object(name).mesh));
     meshes.push_back(&library_object(name).mesh);
   }
