@@ -15,6 +15,7 @@ int bench_render(const std::vector<std::string>& args) {
   double seconds = 1.0;
   int points = 1024;
   std::vector<std::string> objects = object_names();
+  render::RendererOptions options;
   for (std::size_t i = 0; i + 1 < args.size(); i += 2) {
     if (args[i] == "--envs") {
       env_counts.clear();
@@ -25,6 +26,8 @@ int bench_render(const std::vector<std::string>& args) {
       seconds = std::stod(args[i + 1]);
     } else if (args[i] == "--points") {
       points = std::stoi(args[i + 1]);
+    } else if (args[i] == "--lod") {
+      options.sensor_lod_error_m = std::stod(args[i + 1]);
     } else if (args[i] == "--objects") {
       objects.clear();
       std::stringstream ss(args[i + 1]);
@@ -43,7 +46,7 @@ int bench_render(const std::vector<std::string>& args) {
     std::fprintf(stderr, "%s\n", e.what());
     return 1;
   }
-  Renderer renderer(ctx.get());
+  Renderer renderer(ctx.get(), options);
   std::vector<int> ids;
   std::vector<const Mesh*> meshes;
   for (const auto& name : objects) {
@@ -78,6 +81,9 @@ int bench_render(const std::vector<std::string>& args) {
       }
       goals[e] = GoalSpec{meshes[k], so3::random_uniform(rng), target, 1.f};
     }
+    std::size_t triangles = 0;  // drawn per env and camera, on average
+    for (const auto& env : envs)
+      for (const Instance& inst : env) triangles += renderer.sensor_faces(inst.mesh);
     ObserveTimings sum;
     int calls = 0;
     const auto run = [&] {
@@ -106,6 +112,8 @@ int bench_render(const std::vector<std::string>& args) {
               {"cameras", rig.size()},
               {"resolution", std::to_string(rig_cfg.width) + "x" + std::to_string(rig_cfg.height)},
               {"points", points},
+              {"sensor_lod_error_m", options.sensor_lod_error_m},
+              {"triangles_per_view", double(triangles) / n},
               {"calls", calls},
               {"clouds_per_s", n / per_call},
               {"ms_per_batch", per_call * 1000},

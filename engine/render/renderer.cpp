@@ -1,5 +1,7 @@
 #include "engine/render/renderer.h"
 
+#include "engine/geometry/mesh_simplify.h"
+
 #include <GLES3/gl32.h>
 
 #include <chrono>
@@ -81,8 +83,15 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
 }  // namespace
 
 struct Renderer::GpuMesh {
-  GLuint vao = 0, vbo = 0, texture = 0;
-  GLsizei vertices = 0;
+  struct Buffer {
+    GLuint vao = 0, vbo = 0;
+    GLsizei vertices = 0;
+  };
+  Buffer full;    ///< the mesh as given: frames for people
+  Buffer sensor;  ///< its level of detail for the sensor cameras (vao 0: the full mesh)
+  GLuint texture = 0;
+  std::size_t sensor_faces = 0;
+  const Buffer& for_sensor() const { return sensor.vao ? sensor : full; }
 };
 
 struct Renderer::Target {
@@ -123,9 +132,11 @@ struct Renderer::Target {
   }
 };
 
-Renderer::Renderer(EglContext* context)
-    : context_(context), sensor_target_(new Target), frame_target_(new Target) {
+Renderer::Renderer(EglContext* context, const RendererOptions& options)
+    : context_(context), options_(options), sensor_target_(new Target), frame_target_(new Target) {
   if (!context_) throw std::invalid_argument("Renderer: null EGL context");
+  if (!(options_.sensor_lod_error_m >= 0))
+    throw std::invalid_argument("Renderer: sensor_lod_error_m must be >= 0 (metres; 0 = off)");
   context_->make_current();
   const GLuint vs = compile(GL_VERTEX_SHADER, kVertexShader);
   const GLuint fs = compile(GL_FRAGMENT_SHADER, kFragmentShader);
@@ -160,8 +171,11 @@ Renderer::Renderer(EglContext* context)
 
 Renderer::~Renderer() {
   for (auto& m : meshes_) {
-    glDeleteBuffers(1, &m->vbo);
-    glDeleteVertexArrays(1, &m->vao);
+    for (GpuMesh::Buffer* b : {&m->full, &m->sensor}) {
+      if (!b->vao) continue;
+      glDeleteBuffers(1, &b->vbo);
+      glDeleteVertexArrays(1, &b->vao);
+    }
     if (m->texture) glDeleteTextures(1, &m->texture);
   }
   sensor_target_->release();
@@ -170,11 +184,11 @@ Renderer::~Renderer() {
   if (program_) glDeleteProgram(program_);
 }
 
-int Renderer::add_mesh(const Mesh& mesh) {
-  mesh.check();
-  if (mesh.faces.empty()) throw std::invalid_argument("Renderer::add_mesh: mesh has no faces");
-  // De-indexed: 3 corners per face, each pos(3) colour(3) uv+flag(3), so per-face colours and
-  // per-corner uvs need no vertex splitting logic.
+namespace {
+
+// De-indexed: 3 corners per face, each pos(3) colour(3) uv+flag(3), so per-face colours and
+// per-corner uvs need no vertex splitting logic.
+void upload(const Mesh& mesh, GLuint* vao, GLuint* vbo, GLsizei* vertices) {
   std::vector<float> data;
   data.reserve(mesh.faces.size() * 27);
   const bool textured = mesh.texture && !mesh.face_uvs.empty();
@@ -195,12 +209,11 @@ int Renderer::add_mesh(const Mesh& mesh) {
       data.insert(data.end(), corner, corner + 9);
     }
   }
-  auto m = std::make_unique<GpuMesh>();
-  m->vertices = static_cast<GLsizei>(mesh.faces.size() * 3);
-  glGenVertexArrays(1, &m->vao);
-  glBindVertexArray(m->vao);
-  glGenBuffers(1, &m->vbo);
-  glBindBuffer(GL_ARRAY_BUFFER, m->vbo);
+  *vertices = static_cast<GLsizei>(mesh.faces.size() * 3);
+  glGenVertexArrays(1, vao);
+  glBindVertexArray(*vao);
+  glGenBuffers(1, vbo);
+  glBindBuffer(GL_ARRAY_BUFFER, *vbo);
   glBufferData(GL_ARRAY_BUFFER, data.size() * sizeof(float), data.data(), GL_STATIC_DRAW);
   for (int a = 0; a < 3; ++a) {
     glEnableVertexAttribArray(a);
@@ -209,6 +222,27 @@ int Renderer::add_mesh(const Mesh& mesh) {
         reinterpret_cast<const void*>(static_cast<std::size_t>(a) * 3 * sizeof(float)));
   }
   glBindVertexArray(0);
+}
+
+}  // namespace
+
+int Renderer::add_mesh(const Mesh& mesh) {
+  mesh.check();
+  if (mesh.faces.empty()) throw std::invalid_argument("Renderer::add_mesh: mesh has no faces");
+  const bool textured = mesh.texture && !mesh.face_uvs.empty();
+  auto m = std::make_unique<GpuMesh>();
+  upload(mesh, &m->full.vao, &m->full.vbo, &m->full.vertices);
+  m->sensor_faces = mesh.faces.size();
+  if (options_.sensor_lod_error_m > 0 && !textured) {
+    SimplifyOptions lod;
+    lod.max_error = options_.sensor_lod_error_m;
+    const Mesh coarse = simplify(mesh, lod);
+    // Worth a second buffer only when it saves a good share of the triangles.
+    if (coarse.faces.size() < mesh.faces.size() * 9 / 10 && !coarse.faces.empty()) {
+      upload(coarse, &m->sensor.vao, &m->sensor.vbo, &m->sensor.vertices);
+      m->sensor_faces = coarse.faces.size();
+    }
+  }
   if (textured) {
     const Texture& t = *mesh.texture;
     glGenTextures(1, &m->texture);
@@ -225,6 +259,12 @@ int Renderer::add_mesh(const Mesh& mesh) {
   check_gl("add_mesh");
   meshes_.push_back(std::move(m));
   return static_cast<int>(meshes_.size()) - 1;
+}
+
+std::size_t Renderer::sensor_faces(int id) const {
+  if (id < 0 || id >= num_meshes())
+    throw std::invalid_argument("Renderer::sensor_faces: unknown mesh id " + std::to_string(id));
+  return meshes_[id]->sensor_faces;
 }
 
 void Renderer::draw_tiles(Target* target, const std::vector<Camera>& cameras,
@@ -262,13 +302,14 @@ void Renderer::draw_tiles(Target* target, const std::vector<Camera>& cameras,
       glViewport((t % cols) * w, (t / cols) * h, w, h);
       for (const Instance& inst : envs[e]) {
         const GpuMesh& m = *meshes_[inst.mesh];
+        const GpuMesh::Buffer& buffer = lit ? m.full : m.for_sensor();
         Eigen::Matrix4f model = inst.pose.matrix();
         model.block<3, 3>(0, 0) *= inst.scale;
         glUniformMatrix4fv(loc_model, 1, GL_FALSE, model.data());
         glUniform1f(loc_segment, inst.segment / 255.f);
         glBindTexture(GL_TEXTURE_2D, m.texture ? m.texture : white_texture_);
-        glBindVertexArray(m.vao);
-        glDrawArrays(GL_TRIANGLES, 0, m.vertices);
+        glBindVertexArray(buffer.vao);
+        glDrawArrays(GL_TRIANGLES, 0, buffer.vertices);
       }
     }
   }

@@ -13,7 +13,8 @@
 //
 // Sensor images are unlit (the raw surface colour, as the encoder's mesh-sampled clouds are);
 // frames for people are lit (ambient + two-sided Lambert from a light at the camera, flat normals
-// from screen-space derivatives).
+// from screen-space derivatives). Sensor images draw each mesh at a level of detail simplified to
+// within RendererOptions::sensor_lod_error_m of its surface; frames draw the full mesh.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -79,10 +80,20 @@ struct FrameStyle {
   float diffuse = 0.65f;
 };
 
+struct RendererOptions {
+  /// Level of detail of the sensor cameras: each mesh is drawn into sensor images simplified to
+  /// within this distance (m) of its surface (engine/geometry/mesh_simplify.h; textured meshes
+  /// are not simplified). Frames for people always draw the full mesh. 0 = full meshes.
+  /// The default, 0.5 mm, is a quarter of the observation jitter (2 mm) and a fifth of a pixel
+  /// (2.5 mm at the rig's 0.41 m); the measured surface distance is below 0.25 mm for the
+  /// library's objects.
+  double sensor_lod_error_m = 5e-4;
+};
+
 class Renderer {
  public:
   /// `context` must outlive the renderer and be current on this thread.
-  explicit Renderer(EglContext* context);
+  explicit Renderer(EglContext* context, const RendererOptions& options = {});
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
@@ -90,6 +101,8 @@ class Renderer {
   /// Uploads a mesh (validated with Mesh::check); returns its id for Instance::mesh.
   int add_mesh(const Mesh& mesh);
   int num_meshes() const { return static_cast<int>(meshes_.size()); }
+  /// Triangles mesh `id` is drawn with into sensor images (its level of detail).
+  std::size_t sensor_faces(int id) const;
 
   /// Renders every environment through every camera (all cameras must have the same
   /// resolution). Throws std::invalid_argument on a bad mesh id or mismatched cameras, and
@@ -114,6 +127,7 @@ class Renderer {
                  std::vector<float>* depth);
 
   EglContext* context_;
+  RendererOptions options_;
   unsigned program_ = 0;
   unsigned white_texture_ = 0;
   int max_fb_size_ = 0;

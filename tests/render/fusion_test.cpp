@@ -164,7 +164,9 @@ TEST(RenderFusion, BatchedTilesEqualOneEnvironmentAtATime) {
       for (int v = 0; v < batch.height; ++v)
         for (int u = 0; u < batch.width; ++u) {
           seg_diff += batch.segment(e, c, u, v) != one.segment(0, c, u, v);
-          depth_diff += std::abs(batch.depth_m(e, c, u, v) - one.depth_m(0, c, u, v)) > 1e-5f;
+          // 0.1 mm: the tile's window offset changes the float rounding of the interpolated
+          // depth (13 um seen on the sensor level of detail's larger triangles).
+          depth_diff += std::abs(batch.depth_m(e, c, u, v) - one.depth_m(0, c, u, v)) > 1e-4f;
           obj += one.segment(0, c, u, v) == kObject;
         }
     EXPECT_GT(obj, 500) << "env " << e;
