@@ -140,7 +140,9 @@ TEST(PolicyJobs, TeacherTrainsAndEvaluatesOnTheHand) {
   auto* blas_threads = reinterpret_cast<GetThreads>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
   const bool openblas = nn::set_blas_threads(2) && blas_threads != nullptr;
   r.find("policy.train")->run(train.config, tctx);
-  if (openblas && std::getenv("OPENBLAS_NUM_THREADS") == nullptr) EXPECT_EQ(blas_threads(), 1);
+  if (openblas && std::getenv("OPENBLAS_NUM_THREADS") == nullptr) {
+    EXPECT_EQ(blas_threads(), 1);
+  }
   const auto ckpt = tctx.artifacts_dir() / "policy.pt";
   ASSERT_TRUE(fs::exists(ckpt));
   const json meta = learn::read_checkpoint_meta(ckpt);
