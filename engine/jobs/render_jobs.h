@@ -1,8 +1,8 @@
 // Job kinds of the renderer:
-//  * `dataset.render`: library objects at uniformly random orientations in the rig, with
-//    capsule/box occluders standing in for the hand between the cameras and the object; stores
-//    the fused partial clouds + orientations (artifacts/rendered_clouds.bin, format below) and
-//    publishes a lit frame of the first sample.
+//  * `dataset.render`: library objects at uniformly random orientations in the rig, occluded
+//    by capsules/boxes between the cameras and the object or held by the simulated Shadow Hand
+//    (OccluderConfig below); stores the fused partial clouds + orientations and positions
+//    (artifacts/rendered_clouds.bin, format below) and publishes a lit frame of the first sample.
 //  * `encoder.finetune`: fine-tunes an encoder checkpoint written by encoder.train on pairs of
 //    rendered clouds of the same object (metric loss, Adam, linear warm-up + cosine), and reports
 //    the Pearson correlation of latent distance vs geodesic angle on held-out rendered pairs
@@ -51,19 +51,34 @@ struct RenderedDataset {
 void write_rendered_dataset(const std::filesystem::path& path, const RenderedDataset& data);
 RenderedDataset read_rendered_dataset(const std::filesystem::path& path);
 
+/// What hides parts of the object. "primitives": capsules and boxes between the cameras and
+/// the object. "hand": the simulated Shadow Hand holding it (engine/sim): each sample resets the
+/// reorientation task with a uniformly random object orientation, holds random joint targets
+/// (actions uniform in [-r, r]^20) for `hand_settle_steps` policy steps while the object lands
+/// and settles in the palm (a try in which it falls off is drawn again), and renders the hand's
+/// links (segment = hand) and the object where they are; the scene is shifted so that the task's
+/// in-hand point p_ref sits at the rig target.
 struct OccluderConfig {
-  int count = 3;              ///< per sample
+  std::string kind = "primitives";
+  int count = 3;              ///< primitives per sample
   double min_radius = 0.008;  ///< capsule radius / box half-width (m)
   double max_radius = 0.014;
   double distance = 0.07;  ///< from the object centre (m)
+  int hand_settle_steps = 30;
+  double hand_action_range = 0.6;
 
   template <class V>
   void visit(V& v) {
-    v("count", count, "occluders per sample (capsules and boxes, segment = hand)",
-      Rule().ge(0).le(16));
-    v("min_radius", min_radius, "smallest occluder radius (m)", Rule().gt(0));
-    v("max_radius", max_radius, "largest occluder radius (m)", Rule().gt(0));
-    v("distance", distance, "distance of the occluders from the object centre (m)", Rule().gt(0));
+    v("kind", kind, "\"primitives\" (capsules and boxes) or \"hand\" (the simulated Shadow Hand)",
+      Rule().one_of({"primitives", "hand"}));
+    v("count", count, "primitives: occluders per sample (segment = hand)", Rule().ge(0).le(16));
+    v("min_radius", min_radius, "primitives: smallest occluder radius (m)", Rule().gt(0));
+    v("max_radius", max_radius, "primitives: largest occluder radius (m)", Rule().gt(0));
+    v("distance", distance, "primitives: distance from the object centre (m)", Rule().gt(0));
+    v("hand_settle_steps", hand_settle_steps,
+      "hand: policy steps (1/60 s) of random hand motion before a sample", Rule().ge(1).le(600));
+    v("hand_action_range", hand_action_range,
+      "hand: the random actions' range r, uniform in [-r, r] per joint", Rule().gt(0).le(1));
   }
 };
 
@@ -85,7 +100,7 @@ struct DatasetRenderConfig {
     v("seed", seed, "random seed");
     v("rig", rig, "the three RGB-D cameras");
     v("observation", observation, "point counts, jitter, shuffling");
-    v("occluders", occluders, "stand-ins for the hand");
+    v("occluders", occluders, "what hides parts of the object: primitives or the simulated hand");
     v("viewer", viewer, "the frame published for people");
   }
   void validate(const std::string& path) const { rig.validate(path + ".rig"); }

@@ -5,6 +5,7 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <set>
 
 #include "engine/core/error.h"
 #include "engine/core/fs.h"
@@ -144,6 +145,42 @@ TEST(RenderJobs, DatasetRenderThenFinetuneReportsCorrelationBeforeAndAfter) {
   const json meta = learn::read_checkpoint_meta(dir / "finetune" / "encoder.pt");
   EXPECT_EQ(meta["format"], "reorient.encoder/1");
   EXPECT_TRUE(meta.contains("encoder"));
+  fs::remove_all(dir);
+}
+
+TEST(RenderJobs, DatasetRenderWithTheSimulatedHandKeepsOnlyObjectPoints) {
+  const fs::path dir = temp_dir("hand");
+  DatasetRenderConfig dc;
+  dc.objects = {"rubiks_cube", "tuna_can"};
+  dc.samples_per_object = 4;
+  dc.batch_envs = 4;
+  dc.occluders.kind = "hand";
+  dc.observation.num_points = 256;
+  dc.viewer.width = 160;
+  dc.viewer.height = 120;
+  MemoryContext ctx(dir);
+  try {
+    run_dataset_render(dc, ctx);
+  } catch (const render::EglError& e) {
+    GTEST_SKIP() << "no EGL display: " << e.what();
+  }
+  EXPECT_EQ(ctx.summary_json["occluders"], "hand");
+  const RenderedDataset data = read_rendered_dataset(dir / "rendered_clouds.bin");
+  ASSERT_EQ(data.samples.size(), 8u);
+  const Eigen::Vector3f target(0, 0, 0.5f);  // the rig target, where the hand's p_ref is put
+  std::set<std::pair<float, float>> positions;
+  for (const auto& s : data.samples) {
+    // The object rests in the palm, around p_ref (the spawn point is 4 cm above it).
+    EXPECT_LT((s.position - target).norm(), 0.08f) << s.position.transpose();
+    positions.insert({s.position.x(), s.position.y()});
+    EXPECT_GT(s.visible, 30u);
+    // Every rendered point is the object's (within its bounding sphere plus the jitter clip),
+    // none the hand's although the fingers are in the views.
+    const float radius = s.object == 0 ? 0.05f : 0.06f;
+    for (std::size_t i = 0; i < s.visible; ++i)
+      EXPECT_LT((s.cloud.xyz(i) - s.position).norm(), radius + 0.009f) << "sample object " << s.object;
+  }
+  EXPECT_GT(positions.size(), 4u) << "the object should settle at different places";
   fs::remove_all(dir);
 }
 
