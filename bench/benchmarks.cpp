@@ -29,7 +29,7 @@ const std::vector<Benchmark>& all() {
        "  stock malloc too.",
        bench_encoder},
       {"tsne", "reorient bench tsne [--n 5000] [--dims 128]: t-SNE seconds, KL", bench_tsne},
-      {"render", "reorient bench render [--envs 1,16,64,256] [--seconds 1] [--points 1024] [--objects a,b (default: all)]\n                     [--lod M (sensor level of detail, m; default 5e-4, 0 = full meshes)]\n  fused clouds/s (3 RGB-D cameras 128x128 per env), draw/read-back/unproject/resample split", bench_render},
+      {"render", "reorient bench render [--envs 1,16,64,256] [--seconds 1] [--points 1024] [--objects a,b (default: all)]\n                     [--lod M (sensor level of detail, m; default 5e-4, 0 = full meshes)]\n                     [--scene primitives|hand (objects held by the simulated hand; adds the\n                      physics cost of a policy step and the render/physics ratio)]\n  fused clouds/s (3 RGB-D cameras 128x128 per env), draw/read-back/unproject/resample split", bench_render},
       {"sim",
        "reorient bench sim [--envs 1,8,64] [--threads 1,2] [--seconds 2] [--object rubiks_cube]\n"
        "                  [--solver-iterations N (default: the task's, 20)]\n"

@@ -6,6 +6,7 @@
 #include "bench/benchmarks.h"
 #include "engine/assets/mesh_builders.h"
 #include "engine/assets/objects.h"
+#include "engine/jobs/hand_scenes.h"
 #include "engine/render/observation.h"
 
 namespace reorient::bench {
@@ -16,6 +17,7 @@ int bench_render(const std::vector<std::string>& args) {
   int points = 1024;
   std::vector<std::string> objects = object_names();
   render::RendererOptions options;
+  std::string scene = "primitives";
   for (std::size_t i = 0; i + 1 < args.size(); i += 2) {
     if (args[i] == "--envs") {
       env_counts.clear();
@@ -26,6 +28,12 @@ int bench_render(const std::vector<std::string>& args) {
       seconds = std::stod(args[i + 1]);
     } else if (args[i] == "--points") {
       points = std::stoi(args[i + 1]);
+    } else if (args[i] == "--scene") {
+      scene = args[i + 1];
+      if (scene != "primitives" && scene != "hand") {
+        std::fprintf(stderr, "bench render: --scene is primitives or hand, not %s\n", scene.c_str());
+        return 2;
+      }
     } else if (args[i] == "--lod") {
       options.sensor_lod_error_m = std::stod(args[i + 1]);
     } else if (args[i] == "--objects") {
@@ -56,6 +64,27 @@ int bench_render(const std::vector<std::string>& args) {
   const int capsule = renderer.add_mesh(mesh_build::capsule(0.01f, -0.03f, 0.03f, 6, 16));
   const CameraRigConfig rig_cfg;
   const std::vector<Camera> rig = make_rig(rig_cfg);
+  // --scene hand: the objects held by the simulated hand, and the physics cost of a policy
+  // step of those envs (one thread), which the target compares the rendering with.
+  std::unique_ptr<HandScenes> hand;
+  double physics_us = 0;
+  if (scene == "hand") {
+    hand = std::make_unique<HandScenes>(
+        objects, 0, Eigen::Vector3d(rig_cfg.target[0], rig_cfg.target[1], rig_cfg.target[2]), 30,
+        0.6, &renderer);
+    Rng arng(1);
+    std::vector<float> action(20);
+    int steps = 0;
+    const auto p0 = std::chrono::steady_clock::now();
+    for (int round = 0; round < 100; ++round)
+      for (std::size_t k = 0; k < objects.size(); ++k) {
+        for (float& a : action) a = static_cast<float>(arng.uniform(-1, 1));
+        hand->env(static_cast<int>(k)).step_auto(hand->task(static_cast<int>(k)), action.data());
+        ++steps;
+      }
+    physics_us =
+        1e6 * std::chrono::duration<double>(std::chrono::steady_clock::now() - p0).count() / steps;
+  }
   ObservationConfig cfg;
   cfg.num_points = points;
   cfg.goal_points = points;
@@ -66,6 +95,12 @@ int bench_render(const std::vector<std::string>& args) {
     std::vector<GoalSpec> goals(n);
     for (int e = 0; e < n; ++e) {
       const int k = e % static_cast<int>(ids.size());
+      if (hand) {
+        HandScenes::Scene s = hand->sample(k, ids[k], rng);
+        envs[e] = std::move(s.instances);
+        goals[e] = GoalSpec{meshes[k], s.orientation, s.position, s.scale};
+        continue;
+      }
       Instance o;
       o.mesh = ids[k];
       o.pose.linear() = so3::random_uniform(rng).toRotationMatrix().cast<float>();
@@ -123,6 +158,9 @@ int bench_render(const std::vector<std::string>& args) {
               {"backprojection_ms", sum.back_projection_s * ms},
               {"resampling_ms", sum.resampling_s * ms},
               {"goal_sampling_ms", sum.goal_s * ms},
+              {"scene", scene},
+              {"physics_us_per_policy_step", hand ? json(physics_us) : json(nullptr)},
+              {"render_over_physics", hand ? json(per_call * 1e6 / n / physics_us) : json(nullptr)},
               {"renderer", ctx->renderer()},
               {"platform", ctx->platform()}});
   }

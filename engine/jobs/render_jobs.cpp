@@ -8,16 +8,15 @@
 #include <map>
 
 #include "engine/assets/mesh_builders.h"
-#include "engine/assets/shadow_hand.h"
 #include "engine/core/error.h"
 #include "engine/core/fs.h"
 #include "engine/core/stats.h"
+#include "engine/jobs/hand_scenes.h"
 #include "engine/jobs/registry.h"
 #include "engine/learn/checkpoint.h"
 #include "engine/learn/schedule.h"
 #include "engine/nn/encoder.h"
 #include "engine/nn/metric_loss.h"
-#include "engine/sim/reorient_env.h"
 
 namespace reorient {
 namespace {
@@ -111,86 +110,6 @@ RenderedDataset read_rendered_dataset(const std::filesystem::path& path) {
   return d;
 }
 
-namespace {
-
-// The simulated hand holding each object (OccluderConfig "hand"): one task and one env per
-// object, reset and moved at random before each sample.
-class HandScenes {
- public:
-  HandScenes(const DatasetRenderConfig& cfg, render::Renderer* renderer) : cfg_(cfg) {
-    for (std::size_t k = 0; k < cfg.objects.size(); ++k) {
-      TaskConfig tc;
-      tc.object = cfg.objects[k];
-      tc.object_reset_rotation = "uniform";
-      tasks_.push_back(std::make_unique<ReorientTask>(tc));
-      envs_.push_back(std::make_unique<EnvData>(*tasks_.back(), cfg.seed * 1000 + k));
-    }
-    for (const Mesh& m : hand_link_meshes(tasks_[0]->hand()))
-      link_meshes_.push_back(renderer->add_mesh(m));
-    const Eigen::Vector3d target(cfg.rig.target[0], cfg.rig.target[1], cfg.rig.target[2]);
-    shift_ = Eigen::Translation3d(target - tasks_[0]->p_ref());
-  }
-
-  struct Scene {
-    render::SceneInstances instances;
-    so3::Quat orientation;
-    Eigen::Vector3f position;
-    float scale = 1.f;
-  };
-  /// Object k in the hand; `object_mesh` is its renderer id.
-  Scene sample(int k, int object_mesh, Rng& rng) {
-    const ReorientTask& task = *tasks_[k];
-    EnvData& env = *envs_[k];
-    constexpr int kTries = 20;
-    std::vector<float> action(task.hand().num_actuated());
-    for (int attempt = 0;; ++attempt) {
-      if (attempt == kTries)
-        throw RunError("dataset.render: the " + cfg_.objects[k] + " fell off the hand in " +
-                       std::to_string(kTries) + " tries of " +
-                       std::to_string(cfg_.occluders.hand_settle_steps) +
-                       " steps; lower occluders.hand_action_range or hand_settle_steps");
-      env.reset(task);
-      for (float& a : action)
-        a = static_cast<float>(rng.uniform(-cfg_.occluders.hand_action_range,
-                                           cfg_.occluders.hand_action_range));
-      bool fell = false;
-      for (int s = 0; s < cfg_.occluders.hand_settle_steps && !fell; ++s)
-        fell = env.step(task, action.data()).terminated;
-      if (!fell) break;
-      ++retries_;
-    }
-    const EnvData::Poses poses = env.poses();
-    Scene out;
-    for (std::size_t i = 0; i < link_meshes_.size() && i < poses.links.size(); ++i) {
-      render::Instance h;
-      h.mesh = link_meshes_[i];
-      h.segment = render::kHand;
-      h.pose = (shift_ * poses.links[i]).cast<float>();
-      out.instances.push_back(h);
-    }
-    render::Instance o;
-    o.mesh = object_mesh;
-    o.pose = (shift_ * poses.object).cast<float>();
-    o.scale = static_cast<float>(env.object_scale());
-    out.instances.insert(out.instances.begin(), o);
-    out.orientation = so3::Quat(poses.object.rotation()).normalized();
-    out.position = o.pose.translation();
-    out.scale = o.scale;
-    return out;
-  }
-  int retries() const { return retries_; }
-
- private:
-  const DatasetRenderConfig& cfg_;
-  std::vector<std::unique_ptr<ReorientTask>> tasks_;
-  std::vector<std::unique_ptr<EnvData>> envs_;
-  std::vector<int> link_meshes_;
-  Eigen::Isometry3d shift_ = Eigen::Isometry3d::Identity();
-  int retries_ = 0;
-};
-
-}  // namespace
-
 void run_dataset_render(const DatasetRenderConfig& cfg, RunContext& ctx) {
   using namespace render;
   auto gl = EglContext::create();
@@ -204,7 +123,12 @@ void run_dataset_render(const DatasetRenderConfig& cfg, RunContext& ctx) {
   box.default_color = {0.3f, 0.3f, 0.35f};
   const int occ_meshes[2] = {renderer.add_mesh(capsule), renderer.add_mesh(box)};
   std::unique_ptr<HandScenes> hand;
-  if (cfg.occluders.kind == "hand") hand = std::make_unique<HandScenes>(cfg, &renderer);
+  if (cfg.occluders.kind == "hand") {
+    const Eigen::Vector3d rig_target(cfg.rig.target[0], cfg.rig.target[1], cfg.rig.target[2]);
+    hand = std::make_unique<HandScenes>(cfg.objects, cfg.seed, rig_target,
+                                        cfg.occluders.hand_settle_steps,
+                                        cfg.occluders.hand_action_range, &renderer);
+  }
   const std::vector<Camera> rig = make_rig(cfg.rig);
   const Eigen::Vector3f target(cfg.rig.target[0], cfg.rig.target[1], cfg.rig.target[2]);
   Rng rng(cfg.seed);

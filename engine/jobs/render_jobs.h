@@ -52,12 +52,9 @@ void write_rendered_dataset(const std::filesystem::path& path, const RenderedDat
 RenderedDataset read_rendered_dataset(const std::filesystem::path& path);
 
 /// What hides parts of the object. "primitives": capsules and boxes between the cameras and
-/// the object. "hand": the simulated Shadow Hand holding it (engine/sim): each sample resets the
-/// reorientation task with a uniformly random object orientation, holds random joint targets
-/// (actions uniform in [-r, r]^20) for `hand_settle_steps` policy steps while the object lands
-/// and settles in the palm (a try in which it falls off is drawn again), and renders the hand's
-/// links (segment = hand) and the object where they are; the scene is shifted so that the task's
-/// in-hand point p_ref sits at the rig target.
+/// the object. "hand": the simulated Shadow Hand holding it after `hand_settle_steps` policy
+/// steps of random joint targets in [-r, r] (engine/jobs/hand_scenes.h), with the task's in-hand
+/// point p_ref at the rig target; samples then store where the object came to rest.
 struct OccluderConfig {
   std::string kind = "primitives";
   int count = 3;              ///< primitives per sample
