@@ -17,8 +17,7 @@ HandScenes::HandScenes(const std::vector<std::string>& objects, std::uint64_t se
     tasks_.push_back(std::make_unique<ReorientTask>(tc));
     envs_.push_back(std::make_unique<EnvData>(*tasks_.back(), seed * 1000 + k));
   }
-  for (const Mesh& m : hand_link_meshes(tasks_[0]->hand()))
-    link_meshes_.push_back(renderer->add_mesh(m));
+  hand_mesh_ = renderer->add_parts(hand_link_meshes(tasks_[0]->hand()));
   shift_ = Eigen::Translation3d(rig_target - tasks_[0]->p_ref());
 }
 
@@ -46,13 +45,12 @@ HandScenes::Scene HandScenes::sample(int k, int object_mesh, Rng& rng) {
   o.pose = (shift_ * poses.object).cast<float>();
   o.scale = static_cast<float>(env.object_scale());
   out.instances.push_back(o);
-  for (std::size_t i = 0; i < link_meshes_.size() && i < poses.links.size(); ++i) {
-    render::Instance h;
-    h.mesh = link_meshes_[i];
-    h.segment = render::kHand;
-    h.pose = (shift_ * poses.links[i]).cast<float>();
-    out.instances.push_back(h);
-  }
+  render::Instance h;  // the 24 links in one draw
+  h.mesh = hand_mesh_;
+  h.segment = render::kHand;
+  h.pose = shift_.cast<float>();
+  for (const Eigen::Isometry3d& link : poses.links) h.part_poses.push_back(link.cast<float>());
+  out.instances.push_back(h);
   out.orientation = so3::Quat(poses.object.rotation()).normalized();
   out.position = o.pose.translation();
   out.scale = o.scale;

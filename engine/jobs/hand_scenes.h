@@ -4,9 +4,9 @@
 // One reorientation task and one env per object. A sample resets the task with a uniformly
 // random object orientation, holds random joint targets (actions uniform in [-r, r]^20) for
 // `settle_steps` policy steps while the object lands and settles in the palm (a try in which it
-// falls off is drawn again, 20 at most, then a RunError), and returns the 24 links (segment
-// hand) and the object where the simulator put them, shifted so that the task's in-hand point
-// p_ref sits at `rig_target`.
+// falls off is drawn again, 20 at most, then a RunError), and returns the object and the hand
+// (one mesh of 24 link parts, segment hand) where the simulator put them, shifted so that the
+// task's in-hand point p_ref sits at `rig_target`.
 #pragma once
 
 #include <memory>
@@ -27,7 +27,7 @@ class HandScenes {
              render::Renderer* renderer);
 
   struct Scene {
-    render::SceneInstances instances;  ///< the object first, then the 24 links
+    render::SceneInstances instances;  ///< the object, then the hand (24 link parts)
     so3::Quat orientation;             ///< object -> world
     Eigen::Vector3f position;          ///< object origin (world, after the shift)
     float scale = 1.f;
@@ -47,7 +47,7 @@ class HandScenes {
   double action_range_;
   std::vector<std::unique_ptr<ReorientTask>> tasks_;
   std::vector<std::unique_ptr<EnvData>> envs_;
-  std::vector<int> link_meshes_;
+  int hand_mesh_ = -1;  ///< the links as one mesh of parts
   Eigen::Isometry3d shift_ = Eigen::Isometry3d::Identity();
   int retries_ = 0;
 };

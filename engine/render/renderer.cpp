@@ -15,14 +15,16 @@ const char* kVertexShader = R"(#version 320 es
 layout(location = 0) in vec3 a_pos;
 layout(location = 1) in vec3 a_color;
 layout(location = 2) in vec3 a_uvt;  // u, v, 1 when the corner is textured
+layout(location = 3) in float a_part;  // index into u_parts (0 for a plain mesh)
 uniform mat4 u_model;
+uniform mat4 u_parts[32];  // Renderer::kMaxParts; u_parts[0] is the identity for plain meshes
 uniform mat4 u_view;
 uniform mat4 u_proj;
 out vec3 v_cam;
 out vec3 v_color;
 out vec3 v_uvt;
 void main() {
-  vec4 cam = u_view * (u_model * vec4(a_pos, 1.0));
+  vec4 cam = u_view * (u_model * (u_parts[int(a_part)] * vec4(a_pos, 1.0)));
   v_cam = cam.xyz;
   v_color = a_color;
   v_uvt = a_uvt;
@@ -91,6 +93,7 @@ struct Renderer::GpuMesh {
   Buffer sensor;  ///< its level of detail for the sensor cameras (vao 0: the full mesh)
   GLuint texture = 0;
   std::size_t sensor_faces = 0;
+  int parts = 0;  ///< 0: a plain mesh; otherwise the number of parts (add_parts)
   const Buffer& for_sensor() const { return sensor.vao ? sensor : full; }
 };
 
@@ -186,42 +189,60 @@ Renderer::~Renderer() {
 
 namespace {
 
-// De-indexed: 3 corners per face, each pos(3) colour(3) uv+flag(3), so per-face colours and
-// per-corner uvs need no vertex splitting logic.
-void upload(const Mesh& mesh, GLuint* vao, GLuint* vbo, GLsizei* vertices) {
+// De-indexed: 3 corners per face, each pos(3) colour(3) uv+flag(3) part(1), so per-face
+// colours and per-corner uvs need no vertex splitting logic. Part p of `parts` gets index p.
+constexpr int kFloatsPerCorner = 10;
+void upload(const std::vector<const Mesh*>& parts, GLuint* vao, GLuint* vbo, GLsizei* vertices) {
   std::vector<float> data;
-  data.reserve(mesh.faces.size() * 27);
-  const bool textured = mesh.texture && !mesh.face_uvs.empty();
-  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
-    const Eigen::Vector3i& face = mesh.faces[f];
-    const bool tex = textured && mesh.face_uvs[f][0] >= 0;
-    for (int c = 0; c < 3; ++c) {
-      const Eigen::Vector3f& p = mesh.vertices[face[c]];
-      Eigen::Vector3f col = mesh.default_color;
-      if (!mesh.vertex_colors.empty())
-        col = mesh.vertex_colors[face[c]];
-      else if (!mesh.face_colors.empty())
-        col = mesh.face_colors[f];
-      Eigen::Vector2f uv(0, 0);
-      if (tex) uv = mesh.uvs[mesh.face_uvs[f][c]];
-      const float corner[9] = {p.x(),   p.y(),  p.z(),  col.x(),        col.y(),
-                               col.z(), uv.x(), uv.y(), tex ? 1.f : 0.f};
-      data.insert(data.end(), corner, corner + 9);
+  std::size_t faces = 0;
+  for (const Mesh* m : parts) faces += m->faces.size();
+  data.reserve(faces * 3 * kFloatsPerCorner);
+  for (std::size_t part = 0; part < parts.size(); ++part) {
+    const Mesh& mesh = *parts[part];
+    const bool textured = mesh.texture && !mesh.face_uvs.empty();
+    for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+      const Eigen::Vector3i& face = mesh.faces[f];
+      const bool tex = textured && mesh.face_uvs[f][0] >= 0;
+      for (int c = 0; c < 3; ++c) {
+        const Eigen::Vector3f& p = mesh.vertices[face[c]];
+        Eigen::Vector3f col = mesh.default_color;
+        if (!mesh.vertex_colors.empty())
+          col = mesh.vertex_colors[face[c]];
+        else if (!mesh.face_colors.empty())
+          col = mesh.face_colors[f];
+        Eigen::Vector2f uv(0, 0);
+        if (tex) uv = mesh.uvs[mesh.face_uvs[f][c]];
+        const float corner[kFloatsPerCorner] = {
+            p.x(), p.y(), p.z(), col.x(), col.y(), col.z(), uv.x(), uv.y(), tex ? 1.f : 0.f,
+            static_cast<float>(part)};
+        data.insert(data.end(), corner, corner + kFloatsPerCorner);
+      }
     }
   }
-  *vertices = static_cast<GLsizei>(mesh.faces.size() * 3);
+  *vertices = static_cast<GLsizei>(faces * 3);
   glGenVertexArrays(1, vao);
   glBindVertexArray(*vao);
   glGenBuffers(1, vbo);
   glBindBuffer(GL_ARRAY_BUFFER, *vbo);
   glBufferData(GL_ARRAY_BUFFER, data.size() * sizeof(float), data.data(), GL_STATIC_DRAW);
-  for (int a = 0; a < 3; ++a) {
+  for (int a = 0; a < 4; ++a) {
     glEnableVertexAttribArray(a);
     glVertexAttribPointer(
-        a, 3, GL_FLOAT, GL_FALSE, 9 * sizeof(float),
+        a, a < 3 ? 3 : 1, GL_FLOAT, GL_FALSE, kFloatsPerCorner * sizeof(float),
         reinterpret_cast<const void*>(static_cast<std::size_t>(a) * 3 * sizeof(float)));
   }
   glBindVertexArray(0);
+}
+
+// The sensor level of detail of `mesh`, or null when it would not save a good share of the
+// triangles (or is off, or the mesh is textured).
+std::unique_ptr<Mesh> sensor_lod(const Mesh& mesh, double error_m) {
+  if (!(error_m > 0) || (mesh.texture && !mesh.face_uvs.empty())) return nullptr;
+  SimplifyOptions lod;
+  lod.max_error = error_m;
+  auto coarse = std::make_unique<Mesh>(simplify(mesh, lod));
+  if (coarse->faces.empty() || coarse->faces.size() >= mesh.faces.size() * 9 / 10) return nullptr;
+  return coarse;
 }
 
 }  // namespace
@@ -231,17 +252,11 @@ int Renderer::add_mesh(const Mesh& mesh) {
   if (mesh.faces.empty()) throw std::invalid_argument("Renderer::add_mesh: mesh has no faces");
   const bool textured = mesh.texture && !mesh.face_uvs.empty();
   auto m = std::make_unique<GpuMesh>();
-  upload(mesh, &m->full.vao, &m->full.vbo, &m->full.vertices);
+  upload({&mesh}, &m->full.vao, &m->full.vbo, &m->full.vertices);
   m->sensor_faces = mesh.faces.size();
-  if (options_.sensor_lod_error_m > 0 && !textured) {
-    SimplifyOptions lod;
-    lod.max_error = options_.sensor_lod_error_m;
-    const Mesh coarse = simplify(mesh, lod);
-    // Worth a second buffer only when it saves a good share of the triangles.
-    if (coarse.faces.size() < mesh.faces.size() * 9 / 10 && !coarse.faces.empty()) {
-      upload(coarse, &m->sensor.vao, &m->sensor.vbo, &m->sensor.vertices);
-      m->sensor_faces = coarse.faces.size();
-    }
+  if (const auto coarse = sensor_lod(mesh, options_.sensor_lod_error_m)) {
+    upload({coarse.get()}, &m->sensor.vao, &m->sensor.vbo, &m->sensor.vertices);
+    m->sensor_faces = coarse->faces.size();
   }
   if (textured) {
     const Texture& t = *mesh.texture;
@@ -259,6 +274,50 @@ int Renderer::add_mesh(const Mesh& mesh) {
   check_gl("add_mesh");
   meshes_.push_back(std::move(m));
   return static_cast<int>(meshes_.size()) - 1;
+}
+
+int Renderer::add_parts(const std::vector<Mesh>& parts) {
+  if (parts.empty()) throw std::invalid_argument("Renderer::add_parts: no parts");
+  if (static_cast<int>(parts.size()) > kMaxParts)
+    throw std::invalid_argument("Renderer::add_parts: " + std::to_string(parts.size()) +
+                                " parts, at most " + std::to_string(kMaxParts));
+  std::vector<const Mesh*> full, sensor;
+  std::vector<std::unique_ptr<Mesh>> coarse;
+  bool any_coarser = false;
+  std::size_t sensor_faces = 0;
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    parts[i].check();
+    if (parts[i].texture && !parts[i].face_uvs.empty())
+      throw std::invalid_argument("Renderer::add_parts: part " + std::to_string(i) +
+                                  " is textured (parts are drawn without textures)");
+    full.push_back(&parts[i]);
+    coarse.push_back(sensor_lod(parts[i], options_.sensor_lod_error_m));
+    any_coarser = any_coarser || coarse.back();
+    sensor.push_back(coarse.back() ? coarse.back().get() : &parts[i]);
+    sensor_faces += sensor.back()->faces.size();
+  }
+  auto m = std::make_unique<GpuMesh>();
+  m->parts = static_cast<int>(parts.size());
+  upload(full, &m->full.vao, &m->full.vbo, &m->full.vertices);
+  if (m->full.vertices == 0) throw std::invalid_argument("Renderer::add_parts: no faces");
+  if (any_coarser) upload(sensor, &m->sensor.vao, &m->sensor.vbo, &m->sensor.vertices);
+  m->sensor_faces = sensor_faces;
+  check_gl("add_parts");
+  meshes_.push_back(std::move(m));
+  return static_cast<int>(meshes_.size()) - 1;
+}
+
+void Renderer::check_instances(const char* what, const SceneInstances& scene) const {
+  for (const Instance& i : scene) {
+    if (i.mesh < 0 || i.mesh >= num_meshes())
+      throw std::invalid_argument(std::string(what) + ": unknown mesh id " +
+                                  std::to_string(i.mesh));
+    const int parts = meshes_[i.mesh]->parts;
+    if (static_cast<int>(i.part_poses.size()) != parts)
+      throw std::invalid_argument(std::string(what) + ": mesh " + std::to_string(i.mesh) +
+                                  " has " + std::to_string(parts) + " parts but the instance " +
+                                  std::to_string(i.part_poses.size()) + " part poses");
+  }
 }
 
 std::size_t Renderer::sensor_faces(int id) const {
@@ -286,6 +345,11 @@ void Renderer::draw_tiles(Target* target, const std::vector<Camera>& cameras,
   const GLint loc_view = glGetUniformLocation(program_, "u_view");
   const GLint loc_proj = glGetUniformLocation(program_, "u_proj");
   const GLint loc_segment = glGetUniformLocation(program_, "u_segment");
+  const GLint loc_parts = glGetUniformLocation(program_, "u_parts");
+  const Eigen::Matrix4f identity = Eigen::Matrix4f::Identity();
+  glUniformMatrix4fv(loc_parts, 1, GL_FALSE, identity.data());
+  bool parts_set = false;  // u_parts[0] holds a part pose, not the identity
+  std::vector<float> part_matrices;
   glUniform1i(glGetUniformLocation(program_, "u_tex"), 0);
   glUniform1i(glGetUniformLocation(program_, "u_lit"), lit ? 1 : 0);
   glUniform1f(glGetUniformLocation(program_, "u_ambient"), style.ambient);
@@ -307,6 +371,18 @@ void Renderer::draw_tiles(Target* target, const std::vector<Camera>& cameras,
         model.block<3, 3>(0, 0) *= inst.scale;
         glUniformMatrix4fv(loc_model, 1, GL_FALSE, model.data());
         glUniform1f(loc_segment, inst.segment / 255.f);
+        if (m.parts > 0) {
+          part_matrices.resize(16 * inst.part_poses.size());
+          for (std::size_t p = 0; p < inst.part_poses.size(); ++p) {
+            Eigen::Map<Eigen::Matrix4f> dst(&part_matrices[16 * p]);
+            dst = inst.part_poses[p].matrix();
+          }
+          glUniformMatrix4fv(loc_parts, m.parts, GL_FALSE, part_matrices.data());
+          parts_set = true;
+        } else if (parts_set) {
+          glUniformMatrix4fv(loc_parts, 1, GL_FALSE, identity.data());
+          parts_set = false;
+        }
         glBindTexture(GL_TEXTURE_2D, m.texture ? m.texture : white_texture_);
         glBindVertexArray(buffer.vao);
         glDrawArrays(GL_TRIANGLES, 0, buffer.vertices);
@@ -350,10 +426,7 @@ const RgbdBatch& Renderer::render(const std::vector<Camera>& cameras,
   for (const Camera& c : cameras)
     if (c.intrinsics.width != w || c.intrinsics.height != h)
       throw std::invalid_argument("Renderer::render: all cameras of a batch need one resolution");
-  for (const auto& env : envs)
-    for (const Instance& i : env)
-      if (i.mesh < 0 || i.mesh >= num_meshes())
-        throw std::invalid_argument("Renderer::render: unknown mesh id " + std::to_string(i.mesh));
+  for (const auto& env : envs) check_instances("Renderer::render", env);
   context_->make_current();
   RgbdBatch& b = batch_;
   b.width = w;
@@ -386,10 +459,7 @@ const RgbdBatch& Renderer::render(const std::vector<Camera>& cameras,
 
 cv::Mat Renderer::render_frame(const Camera& camera, const SceneInstances& scene,
                                const FrameStyle& style) {
-  for (const Instance& i : scene)
-    if (i.mesh < 0 || i.mesh >= num_meshes())
-      throw std::invalid_argument("Renderer::render_frame: unknown mesh id " +
-                                  std::to_string(i.mesh));
+  check_instances("Renderer::render_frame", scene);
   context_->make_current();
   const int w = camera.intrinsics.width, h = camera.intrinsics.height;
   frame_target_->resize(w, h);

@@ -4,7 +4,8 @@
 // One framebuffer holds every (environment, camera) image of a batch as a tile: tile index
 // t = env * num_cameras + camera, at column t % cols and row t / cols. A batch is one clear,
 // one viewport + a few draw calls per tile, and two read-backs in all (colour+segmentation,
-// depth), whatever the number of environments.
+// depth), whatever the number of environments. An articulated body is one draw: a mesh of
+// parts (add_parts) posed per part by the instance, so the hand costs one call, not 24.
 //
 // Attachments: 0 = RGBA8 (rgb = surface colour, a = segment id), 1 = R32F (metric depth: the
 // fragment shader writes the camera-frame z of the interpolated surface point, so it is exact
@@ -35,11 +36,14 @@ enum Segment : std::uint8_t { kBackground = 0, kObject = 1, kHand = 2 };
 
 /// One mesh placed in one environment.
 struct Instance {
-  int mesh = 0;                                            ///< id from Renderer::add_mesh
+  int mesh = 0;                                            ///< id from add_mesh / add_parts
   Eigen::Isometry3f pose = Eigen::Isometry3f::Identity();  ///< mesh frame -> world
   std::uint8_t segment = kObject;
   /// Uniform scale applied before the pose (domain randomisation of object size).
   float scale = 1.f;
+  /// A mesh of parts (add_parts): each part's frame -> the mesh frame, one per part, so an
+  /// articulated body (the hand's 24 links) is one draw call. Empty for a plain mesh.
+  std::vector<Eigen::Isometry3f, Eigen::aligned_allocator<Eigen::Isometry3f>> part_poses;
 };
 using SceneInstances = std::vector<Instance>;
 
@@ -100,6 +104,10 @@ class Renderer {
 
   /// Uploads a mesh (validated with Mesh::check); returns its id for Instance::mesh.
   int add_mesh(const Mesh& mesh);
+  /// Uploads rigid parts drawn together, each posed by Instance::part_poses (at most
+  /// kMaxParts parts, none textured); returns its id for Instance::mesh.
+  int add_parts(const std::vector<Mesh>& parts);
+  static constexpr int kMaxParts = 32;
   int num_meshes() const { return static_cast<int>(meshes_.size()); }
   /// Triangles mesh `id` is drawn with into sensor images (its level of detail).
   std::size_t sensor_faces(int id) const;
@@ -125,6 +133,8 @@ class Renderer {
                   const Eigen::Vector3f& clear, const FrameStyle& style);
   void read_back(Target* target, int width, int height, std::vector<std::uint8_t>* rgba,
                  std::vector<float>* depth);
+  /// Throws std::invalid_argument for an unknown mesh id or part poses that do not fit.
+  void check_instances(const char* what, const SceneInstances& scene) const;
 
   EglContext* context_;
   RendererOptions options_;

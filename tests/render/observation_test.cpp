@@ -80,9 +80,9 @@ TEST(Observe, GivesTheCurrentCloudMaskGoalAndCentroids) {
   Rng rng(9);
   const Eigen::Vector3f pos(0.01f, 0, 0.5f);
   std::vector<SceneInstances> envs(2);
-  envs[0] = {Instance{id, Eigen::Isometry3f(Eigen::Translation3f(pos)), kObject, 1.f}};
+  envs[0] = {Instance{id, Eigen::Isometry3f(Eigen::Translation3f(pos)), kObject, 1.f, {}}};
   // env 1: the object far behind every camera: nothing visible.
-  envs[1] = {Instance{id, Eigen::Isometry3f(Eigen::Translation3f(0, 0, -20)), kObject, 1.f}};
+  envs[1] = {Instance{id, Eigen::Isometry3f(Eigen::Translation3f(0, 0, -20)), kObject, 1.f, {}}};
   const so3::Quat goal = so3::from_axis_angle({0, 0, 1}, 1.0);
   std::vector<GoalSpec> goals(2, GoalSpec{&obj.mesh, goal, pos, 1.f});
   ObservationConfig cfg;
