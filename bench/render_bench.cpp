@@ -31,7 +31,8 @@ int bench_render(const std::vector<std::string>& args) {
     } else if (args[i] == "--scene") {
       scene = args[i + 1];
       if (scene != "primitives" && scene != "hand") {
-        std::fprintf(stderr, "bench render: --scene is primitives or hand, not %s\n", scene.c_str());
+        std::fprintf(stderr, "bench render: --scene is primitives or hand, not %s\n",
+                     scene.c_str());
         return 2;
       }
     } else if (args[i] == "--lod") {

@@ -34,7 +34,8 @@ HandScenes::Scene HandScenes::sample(int k, int object_mesh, Rng& rng) {
     env.reset(task);
     for (float& a : action) a = static_cast<float>(rng.uniform(-action_range_, action_range_));
     bool fell = false;
-    for (int s = 0; s < settle_steps_ && !fell; ++s) fell = env.step(task, action.data()).terminated;
+    for (int s = 0; s < settle_steps_ && !fell; ++s)
+      fell = env.step(task, action.data()).terminated;
     if (!fell) break;
     ++retries_;
   }

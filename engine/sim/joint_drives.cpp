@@ -10,7 +10,9 @@ namespace reorient {
 namespace {
 
 Eigen::Vector3d eig(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
-Eigen::Quaterniond eig(const btQuaternion& q) { return Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()); }
+Eigen::Quaterniond eig(const btQuaternion& q) {
+  return Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z());
+}
 
 void check_body(const btMultiBody& body) {
   if (!body.hasFixedBase()) throw std::invalid_argument("joint drives need a fixed-base multibody");
@@ -126,7 +128,8 @@ void JointDrives::createConstraintRows(btMultiBodyConstraintArray& rows,
   joint_space_inertia(*body, &inertia_);
   llt_.compute(inertia_);
   if (llt_.info() != Eigen::Success)
-    throw std::runtime_error("joint drives: the hand's joint-space inertia is not positive definite");
+    throw std::runtime_error(
+        "joint drives: the hand's joint-space inertia is not positive definite");
   inverse_.setIdentity(n, n);
   llt_.solveInPlace(inverse_);
 

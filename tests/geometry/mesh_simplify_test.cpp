@@ -5,6 +5,7 @@
 #include <cmath>
 #include <set>
 #include <tuple>
+#include "tests/expect_error.h"
 
 namespace reorient {
 namespace {
@@ -33,7 +34,8 @@ Mesh sphere(float radius, int rings, int segments) {
       m.faces.emplace_back(at(i, j), at(i, j + 1), at(i + 1, j + 1));
       m.faces.emplace_back(at(i, j), at(i + 1, j + 1), at(i + 1, j));
     }
-  for (int j = 0; j < segments; ++j) m.faces.emplace_back(at(rings - 1, j), at(rings - 1, j + 1), top);
+  for (int j = 0; j < segments; ++j)
+    m.faces.emplace_back(at(rings - 1, j), at(rings - 1, j + 1), top);
   return m;
 }
 
@@ -101,8 +103,8 @@ TEST(Simplify, FlatRegionsCollapseButBoundariesAndColourEdgesStay) {
   for (std::size_t f = 0; f < coarse.faces.size(); ++f) {
     (coarse.face_colors[f].x() > 0.5f ? red : blue) += face_area(coarse, f);
     const auto& t = coarse.faces[f];
-    const Eigen::Vector3f n =
-        (coarse.vertices[t[1]] - coarse.vertices[t[0]]).cross(coarse.vertices[t[2]] - coarse.vertices[t[0]]);
+    const Eigen::Vector3f& a = coarse.vertices[t[0]];
+    const Eigen::Vector3f n = (coarse.vertices[t[1]] - a).cross(coarse.vertices[t[2]] - a);
     EXPECT_GT(n.z(), 0) << "face " << f << " flipped or degenerate";
   }
   EXPECT_NEAR(red, 0.08 * 0.16, 1e-9);
@@ -165,23 +167,15 @@ TEST(Simplify, TexturedMeshesAreReturnedUnchanged) {
 
 TEST(Simplify, BadOptionsAndMeshesAreNamed) {
   const Mesh m = grid(2, 0.01f);
-  auto expect_message = [&](SimplifyOptions o, const std::string& part) {
-    try {
-      simplify(m, o);
-      ADD_FAILURE() << "no error, expected one naming " << part;
-    } catch (const std::invalid_argument& e) {
-      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
-    }
-  };
   SimplifyOptions o;
   o.max_error = 0;
-  expect_message(o, "max_error");
+  reorient::testing::expect_error([&] { simplify(m, o); }, "max_error");
   o = SimplifyOptions{};
   o.min_normal_cos = 1;
-  expect_message(o, "min_normal_cos");
+  reorient::testing::expect_error([&] { simplify(m, o); }, "min_normal_cos");
   o = SimplifyOptions{};
   o.max_color_step = -1;
-  expect_message(o, "max_color_step");
+  reorient::testing::expect_error([&] { simplify(m, o); }, "max_color_step");
   Mesh bad = m;
   bad.faces[0][1] = 99;
   EXPECT_THROW(simplify(bad, SimplifyOptions{}), std::invalid_argument);

@@ -178,7 +178,8 @@ TEST(RenderJobs, DatasetRenderWithTheSimulatedHandKeepsOnlyObjectPoints) {
     // none the hand's although the fingers are in the views.
     const float radius = s.object == 0 ? 0.05f : 0.06f;
     for (std::size_t i = 0; i < s.visible; ++i)
-      EXPECT_LT((s.cloud.xyz(i) - s.position).norm(), radius + 0.009f) << "sample object " << s.object;
+      EXPECT_LT((s.cloud.xyz(i) - s.position).norm(), radius + 0.009f)
+          << "sample object " << s.object;
   }
   EXPECT_GT(positions.size(), 4u) << "the object should settle at different places";
   fs::remove_all(dir);

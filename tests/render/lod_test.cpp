@@ -80,8 +80,9 @@ TEST(RenderLod, FramesForPeopleDrawTheFullMesh) {
   const int a = lod.add_mesh(peach);
   const int b = full.add_mesh(peach);
   ASSERT_LT(lod.sensor_faces(a), full.sensor_faces(b));
-  const Camera cam = Camera::look_at(Intrinsics::from_fov(160, 120, 40.0),
-                                     Eigen::Vector3f(0.25f, 0.1f, 0.6f), Eigen::Vector3f(0, 0, 0.5f));
+  const Camera cam =
+      Camera::look_at(Intrinsics::from_fov(160, 120, 40.0), Eigen::Vector3f(0.25f, 0.1f, 0.6f),
+                      Eigen::Vector3f(0, 0, 0.5f));
   Instance i;
   i.pose.translation() = Eigen::Vector3f(0, 0, 0.5f);
   i.mesh = a;

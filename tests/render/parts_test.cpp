@@ -4,6 +4,7 @@
 #include "engine/assets/mesh_builders.h"
 #include "engine/geometry/so3.h"
 #include "tests/render/render_fixture.h"
+#include "tests/expect_error.h"
 
 namespace reorient::render {
 namespace {
@@ -71,17 +72,10 @@ TEST(RenderParts, OneDrawPosesEachPartLikeASeparateMesh) {
 
 TEST(RenderParts, BadPartsAndPosesAreNamed) {
   REORIENT_RENDERER_OR_SKIP(r);
-  auto expect_message = [](auto&& f, const std::string& part) {
-    try {
-      f();
-      ADD_FAILURE() << "no error, expected one naming " << part;
-    } catch (const std::invalid_argument& e) {
-      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
-    }
-  };
   const Mesh box = mesh_build::box({0.01f, 0.01f, 0.01f});
-  expect_message([&] { r.add_parts({}); }, "no parts");
-  expect_message([&] { r.add_parts(std::vector<Mesh>(Renderer::kMaxParts + 1, box)); },
+  reorient::testing::expect_error([&] { r.add_parts({}); }, "no parts");
+  const std::vector<Mesh> too_many(Renderer::kMaxParts + 1, box);
+  reorient::testing::expect_error([&] { r.add_parts(too_many); },
                  "at most 32");
   Mesh textured = box;
   auto tex = std::make_shared<Texture>();
@@ -90,16 +84,18 @@ TEST(RenderParts, BadPartsAndPosesAreNamed) {
   textured.texture = tex;
   textured.uvs = {Eigen::Vector2f(0, 0)};
   textured.face_uvs.assign(textured.faces.size(), Eigen::Vector3i(0, 0, 0));
-  expect_message([&] { r.add_parts({box, textured}); }, "part 1 is textured");
+  reorient::testing::expect_error([&] { r.add_parts({box, textured}); }, "part 1 is textured");
   const int two = r.add_parts({box, box});
   const int one = r.add_mesh(box);
   const std::vector<Camera> rig = make_rig(CameraRigConfig{});
   Instance i;
   i.mesh = two;
   i.part_poses.resize(1, Eigen::Isometry3f::Identity());
-  expect_message([&] { r.render(rig, {{i}}); }, "has 2 parts but the instance 1 part poses");
+  reorient::testing::expect_error([&] { r.render(rig, {{i}}); },
+                                  "has 2 parts but the instance 1 part poses");
   i.mesh = one;
-  expect_message([&] { r.render_frame(rig[0], {i}); }, "has 0 parts but the instance 1");
+  reorient::testing::expect_error([&] { r.render_frame(rig[0], {i}); },
+                                  "has 0 parts but the instance 1");
 }
 
 }  // namespace

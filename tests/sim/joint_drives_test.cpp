@@ -12,6 +12,7 @@
 #include <memory>
 
 #include "engine/core/rng.h"
+#include "tests/expect_error.h"
 
 namespace reorient {
 namespace {
@@ -56,10 +57,9 @@ TEST(JointDrives, JointSpaceInertiaInvertsBulletsArticulatedResponse) {
     btAlignedObjectArray<btScalar> r;
     btAlignedObjectArray<btVector3> v;
     btAlignedObjectArray<btMatrix3x3> m;
-    body->computeAccelerationsArticulatedBodyAlgorithmMultiDof(btScalar(1.0 / 120), r, v, m,
-                                                                /*isConstraintPass=*/false,
-                                                                /*jointFeedbackInWorldSpace=*/false,
-                                                                /*jointFeedbackInJointFrame=*/false);
+    body->computeAccelerationsArticulatedBodyAlgorithmMultiDof(
+        btScalar(1.0 / 120), r, v, m, /*isConstraintPass=*/false,
+        /*jointFeedbackInWorldSpace=*/false, /*jointFeedbackInJointFrame=*/false);
     Eigen::MatrixXd inertia;
     joint_space_inertia(*body, &inertia);
     ASSERT_EQ(inertia.rows(), kLinks);
@@ -163,30 +163,25 @@ TEST(JointDrives, FollowTheSameTrajectoryAsBulletsJointMotors) {
 
 TEST(JointDrives, BadBodiesAndBoundsAreNamed) {
   auto body = make_tree(1);
-  auto expect_message = [](auto&& f, const std::string& part) {
-    try {
-      f();
-      ADD_FAILURE() << "no error, expected one naming " << part;
-    } catch (const std::invalid_argument& e) {
-      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
-    }
-  };
-  expect_message([&] { JointDrives d(body.get(), std::vector<double>(3, 1.0)); }, "3 impulse bounds");
+  reorient::testing::expect_error([&] { JointDrives d(body.get(), std::vector<double>(3, 1.0)); },
+                                  "3 impulse bounds");
   std::vector<double> bounds(kLinks, 1.0);
   bounds[5] = 0;
-  expect_message([&] { JointDrives d(body.get(), bounds); }, "joint 5");
+  reorient::testing::expect_error([&] { JointDrives d(body.get(), bounds); }, "joint 5");
   btMultiBody floating(2, 1, btVector3(1, 1, 1), /*fixedBase=*/false, false);
   floating.setupRevolute(0, 1, btVector3(1, 1, 1), -1, btQuaternion::getIdentity(),
                          btVector3(0, 0, 1), btVector3(0, 0, 0.1f), btVector3(0, 0, 0.1f), true);
   floating.setupRevolute(1, 1, btVector3(1, 1, 1), 0, btQuaternion::getIdentity(),
                          btVector3(0, 0, 1), btVector3(0, 0, 0.1f), btVector3(0, 0, 0.1f), true);
   floating.finalizeMultiDof();
-  expect_message([&] { JointDrives d(&floating, std::vector<double>(2, 1.0)); }, "fixed-base");
+  reorient::testing::expect_error([&] { JointDrives d(&floating, std::vector<double>(2, 1.0)); },
+                                  "fixed-base");
   btMultiBody slider(1, 1, btVector3(1, 1, 1), /*fixedBase=*/true, false);
   slider.setupPrismatic(0, 1, btVector3(1, 1, 1), -1, btQuaternion::getIdentity(),
                         btVector3(0, 0, 1), btVector3(0, 0, 0.1f), btVector3(0, 0, 0.1f), true);
   slider.finalizeMultiDof();
-  expect_message([&] { JointDrives d(&slider, std::vector<double>(1, 1.0)); }, "not revolute");
+  reorient::testing::expect_error([&] { JointDrives d(&slider, std::vector<double>(1, 1.0)); },
+                                  "not revolute");
 }
 
 }  // namespace
