@@ -7,6 +7,7 @@
 #include "engine/assets/mesh_builders.h"
 #include "engine/assets/objects.h"
 #include "engine/jobs/hand_scenes.h"
+#include "engine/jobs/render_jobs.h"
 #include "engine/render/observation.h"
 
 namespace reorient::bench {
@@ -70,9 +71,10 @@ int bench_render(const std::vector<std::string>& args) {
   std::unique_ptr<HandScenes> hand;
   double physics_us = 0;
   if (scene == "hand") {
+    const OccluderConfig occluders;  // dataset.render's defaults for the hand
     hand = std::make_unique<HandScenes>(
-        objects, 0, Eigen::Vector3d(rig_cfg.target[0], rig_cfg.target[1], rig_cfg.target[2]), 30,
-        0.6, &renderer);
+        objects, 0, Eigen::Vector3d(rig_cfg.target[0], rig_cfg.target[1], rig_cfg.target[2]),
+        occluders.hand_settle_steps, occluders.hand_action_range, &renderer);
     Rng arng(1);
     std::vector<float> action(20);
     int steps = 0;

@@ -6,6 +6,7 @@
 #include <set>
 #include <tuple>
 #include "tests/expect_error.h"
+#include "tests/textured.h"
 
 namespace reorient {
 namespace {
@@ -152,12 +153,7 @@ TEST(Simplify, VertexColoursAreKeptAndNotMergedAcrossASharpStep) {
 TEST(Simplify, TexturedMeshesAreReturnedUnchanged) {
   Mesh m = grid(4, 0.01f);
   m.face_colors.clear();
-  auto tex = std::make_shared<Texture>();
-  tex->width = tex->height = 1;
-  tex->rgb = {10, 20, 30};
-  m.texture = tex;
-  m.uvs = {Eigen::Vector2f(0, 0)};
-  m.face_uvs.assign(m.faces.size(), Eigen::Vector3i(0, 0, 0));
+  m = reorient::testing::with_flat_texture(m, 10, 20, 30);
   SimplifyReport report;
   const Mesh out = simplify(m, SimplifyOptions{}, &report);
   EXPECT_TRUE(report.textured);

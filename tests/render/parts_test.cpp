@@ -5,6 +5,7 @@
 #include "engine/geometry/so3.h"
 #include "tests/render/render_fixture.h"
 #include "tests/expect_error.h"
+#include "tests/textured.h"
 
 namespace reorient::render {
 namespace {
@@ -75,15 +76,8 @@ TEST(RenderParts, BadPartsAndPosesAreNamed) {
   const Mesh box = mesh_build::box({0.01f, 0.01f, 0.01f});
   reorient::testing::expect_error([&] { r.add_parts({}); }, "no parts");
   const std::vector<Mesh> too_many(Renderer::kMaxParts + 1, box);
-  reorient::testing::expect_error([&] { r.add_parts(too_many); },
-                 "at most 32");
-  Mesh textured = box;
-  auto tex = std::make_shared<Texture>();
-  tex->width = tex->height = 1;
-  tex->rgb = {1, 2, 3};
-  textured.texture = tex;
-  textured.uvs = {Eigen::Vector2f(0, 0)};
-  textured.face_uvs.assign(textured.faces.size(), Eigen::Vector3i(0, 0, 0));
+  reorient::testing::expect_error([&] { r.add_parts(too_many); }, "at most 32");
+  const Mesh textured = reorient::testing::with_flat_texture(box, 1, 2, 3);
   reorient::testing::expect_error([&] { r.add_parts({box, textured}); }, "part 1 is textured");
   const int two = r.add_parts({box, box});
   const int one = r.add_mesh(box);
