@@ -21,9 +21,7 @@ void Rule::check_number(double v, const std::string& path) const {
 void Rule::check_string(const std::string& s, const std::string& path) const {
   if (non_empty_ && s.empty()) throw ConfigError(path, "must not be empty");
   if (!choices_.empty() && std::find(choices_.begin(), choices_.end(), s) == choices_.end()) {
-    std::string list;
-    for (const auto& c : choices_) list += (list.empty() ? "" : ", ") + c;
-    throw ConfigError(path, "must be one of [" + list + "], got \"" + s + "\"");
+    throw ConfigError(path, "must be one of [" + join(choices_) + "], got \"" + s + "\"");
   }
 }
 
@@ -84,9 +82,7 @@ std::string format_number(double v) {
 void Reader::finish() const {
   for (auto it = j_.begin(); it != j_.end(); ++it) {
     if (std::find(used_.begin(), used_.end(), it.key()) == used_.end()) {
-      std::string list;
-      for (const auto& k : used_) list += (list.empty() ? "" : ", ") + k;
-      throw ConfigError(path_ + "." + it.key(), "unknown key (valid keys: " + list + ")");
+      throw ConfigError(path_ + "." + it.key(), "unknown key (valid keys: " + join(used_) + ")");
     }
   }
 }

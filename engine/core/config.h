@@ -16,8 +16,18 @@
 //   auto cfg = config::parse<OptimizerConfig>(json, "config.optimizer");  // throws ConfigError
 //
 // Supported field types: bool, integers, float/double, std::string, std::vector<T>,
-// std::array<T, N>, std::optional<T> (JSON null or absent = empty), and nested config structs.
-// Unknown keys, wrong types and out-of-range values are errors naming the field path.
+// std::array<T, N>, std::optional<T> (JSON null or absent = empty), nested config structs, and
+// enums declared with REORIENT_ENUM_NAMES (below). Unknown keys, wrong types and out-of-range
+// values are errors naming the field path.
+//
+// A field that is one of a fixed set of names is an enum whose names are declared once, next to
+// it; reading, writing, the schema's "enum" list and the error message all come from that list:
+//   enum class Activation { kElu, kRelu, kTanh };
+//   REORIENT_ENUM_NAMES(Activation, {Activation::kElu, "elu"}, {Activation::kRelu, "relu"},
+//                       {Activation::kTanh, "tanh"})
+//   ...  v("activation", activation, "hidden activation");   // JSON: "elu" | "relu" | "tanh"
+// The macro defines enum_names(E) in the enum's namespace (found by argument-dependent lookup);
+// enum_name(e) and parse_enum<E>(s) convert outside configs.
 #pragma once
 
 #include <array>
@@ -29,9 +39,11 @@
 #include <sstream>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "engine/core/error.h"
+#include "engine/core/strings.h"
 
 namespace reorient {
 
@@ -66,6 +78,61 @@ class Rule {
   std::optional<std::size_t> min_size_, max_size_;
   bool non_empty_ = false;
 };
+
+/// The (value, name) list of an enum, in declaration order (what REORIENT_ENUM_NAMES defines).
+template <class E>
+using EnumNameList = std::vector<std::pair<E, const char*>>;
+
+#define REORIENT_ENUM_NAMES(E, ...)                                   \
+  inline const ::reorient::EnumNameList<E>& enum_names(E) {           \
+    static const ::reorient::EnumNameList<E> names{__VA_ARGS__};      \
+    return names;                                                     \
+  }
+
+namespace config::detail {
+template <class T, class = void>
+struct has_enum_names : std::false_type {};
+template <class T>
+struct has_enum_names<T, std::void_t<decltype(enum_names(std::declval<T>()))>>
+    : std::is_enum<T> {};
+}  // namespace config::detail
+
+/// The names of E, in declaration order.
+template <class E>
+std::vector<std::string> enum_name_list() {
+  std::vector<std::string> out;
+  for (const auto& [value, name] : enum_names(E{})) out.emplace_back(name);
+  return out;
+}
+
+/// "a, b, c": the names of E for messages.
+template <class E>
+std::string enum_name_join() {
+  return join(enum_name_list<E>());
+}
+
+/// The name of `e`; "<invalid E>" for a value outside the list (a cast gone wrong).
+template <class E, class = std::enable_if_t<config::detail::has_enum_names<E>::value>>
+const char* enum_name(E e) {
+  for (const auto& [value, name] : enum_names(e))
+    if (value == e) return name;
+  return "<invalid enum value>";
+}
+
+/// The value named `s`, or nothing.
+template <class E>
+std::optional<E> find_enum(const std::string& s) {
+  for (const auto& [value, name] : enum_names(E{}))
+    if (s == name) return value;
+  return std::nullopt;
+}
+
+/// The value named `s`; throws ConfigError(path, "must be one of [...], got \"s\"") otherwise.
+template <class E>
+E parse_enum(const std::string& s, const std::string& path) {
+  if (auto v = find_enum<E>(s)) return *v;
+  throw ConfigError(path, "must be one of [" + enum_name_join<E>() + "], got \"" + s + "\"");
+}
 
 namespace config {
 namespace detail {
@@ -189,6 +256,9 @@ void read_value(const json& j, T& out, const std::string& path, const Rule& rule
     if (!j.is_string()) throw ConfigError(path, "expected string, got " + type_name(j));
     out = j.get<std::string>();
     rule.check_string(out, path);
+  } else if constexpr (has_enum_names<T>::value) {
+    if (!j.is_string()) throw ConfigError(path, "expected string, got " + type_name(j));
+    out = parse_enum<T>(j.get<std::string>(), path);
   } else if constexpr (is_optional<T>::value) {
     if (j.is_null()) {
       out.reset();
@@ -228,6 +298,8 @@ json write_value(const T& v) {
   if constexpr (std::is_same_v<T, bool> || std::is_arithmetic_v<T> ||
                 std::is_same_v<T, std::string>) {
     return json(v);
+  } else if constexpr (has_enum_names<T>::value) {
+    return json(enum_name(v));
   } else if constexpr (is_optional<T>::value) {
     return v ? write_value(*v) : json(nullptr);
   } else if constexpr (is_vector<T>::value || is_std_array<T>::value) {
@@ -257,6 +329,9 @@ json schema_value(const T& v, const char* doc, const Rule& rule) {
   } else if constexpr (std::is_same_v<T, std::string>) {
     s["type"] = "string";
     rule.describe_string(&s);
+  } else if constexpr (has_enum_names<T>::value) {
+    s["type"] = "string";
+    s["enum"] = enum_name_list<T>();
   } else if constexpr (is_optional<T>::value) {
     typename T::value_type inner{};
     if (v) inner = *v;

@@ -115,8 +115,7 @@ double EncoderTrainer::train_step(int epoch, std::int64_t step_in_epoch) {
   last_batch_ = sampler_.make_batch(plan, begin, end, base);
 
   const double lr = learning_rate(global_step_);
-  for (auto& group : optimizer_->param_groups())
-    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+  set_learning_rate(*optimizer_, lr);
 
   const auto n = static_cast<std::int64_t>(end - begin);
   const auto z = model_->forward(torch::cat({last_batch_.clouds1, last_batch_.clouds2}, 0));

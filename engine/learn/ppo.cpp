@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "engine/core/error.h"
+#include "engine/learn/schedule.h"
 
 namespace reorient::learn {
 
@@ -51,8 +52,7 @@ Ppo::Ppo(ActorCritic model, const PpoAlgoConfig& cfg)
 
 void Ppo::set_learning_rate(double lr) {
   lr_ = lr;
-  for (auto& group : optimizer_->param_groups())
-    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+  set_learning_rate(*optimizer_, lr);
 }
 
 UpdateStats Ppo::update(const RolloutStorage& storage, torch::Generator gen) {

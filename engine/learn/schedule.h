@@ -4,6 +4,10 @@
 
 #include <cstdint>
 
+namespace torch::optim {
+class Optimizer;
+}
+
 namespace reorient::learn {
 
 /// Linear warm-up over the first `warmup` steps (step s gets base * (s + 1) / warmup, so the
@@ -11,5 +15,9 @@ namespace reorient::learn {
 /// Steps past `total` stay at min_lr.
 double warmup_cosine_lr(std::int64_t step, std::int64_t total, std::int64_t warmup, double base,
                         double min_lr);
+
+/// Sets the learning rate of every parameter group of an Adam or AdamW optimiser (the ones this
+/// project uses); throws std::invalid_argument for another optimiser.
+void set_learning_rate(torch::optim::Optimizer& optimizer, double lr);
 
 }  // namespace reorient::learn

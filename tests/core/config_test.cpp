@@ -38,6 +38,22 @@ struct Train {
   }
 };
 
+enum class Mode { kFast, kExact, kCareful };
+REORIENT_ENUM_NAMES(Mode, {Mode::kFast, "fast"}, {Mode::kExact, "exact"},
+                    {Mode::kCareful, "careful"})
+
+struct WithEnums {
+  Mode mode = Mode::kExact;
+  std::vector<Mode> stages = {Mode::kFast};
+  std::optional<Mode> fallback;
+  template <class V>
+  void visit(V& v) {
+    v("mode", mode, "how");
+    v("stages", stages, "per stage");
+    v("fallback", fallback, "or null");
+  }
+};
+
 std::string error_of(const char* text) {
   try {
     config::parse<Train>(json::parse(text));
@@ -130,6 +146,58 @@ TEST(Config, OverridesSetNestedFields) {
   EXPECT_THROW(config::apply_override(&doc, "noequals"), ConfigError);
   EXPECT_THROW(config::apply_override(&doc, "config..x=1"), ConfigError);
   EXPECT_THROW(config::apply_override(&doc, "config.object.x=1"), ConfigError);
+}
+
+}  // namespace
+}  // namespace reorient
+
+namespace reorient {
+namespace {
+
+TEST(ConfigEnum, ReadsWritesAndDescribesFromOneDeclaration) {
+  const auto c = config::parse<WithEnums>(
+      json::parse(R"({"mode":"careful","stages":["exact","fast"],"fallback":"fast"})"));
+  EXPECT_EQ(c.mode, Mode::kCareful);
+  ASSERT_EQ(c.stages.size(), 2u);
+  EXPECT_EQ(c.stages[0], Mode::kExact);
+  EXPECT_EQ(c.fallback, Mode::kFast);
+  const json j = config::to_json(c);
+  EXPECT_EQ(j["mode"], "careful");
+  EXPECT_EQ(j["stages"][1], "fast");
+  EXPECT_EQ(config::to_json(config::parse<WithEnums>(j)), j);
+  EXPECT_EQ(config::to_json(WithEnums{})["fallback"], nullptr);
+
+  const json s = config::schema<WithEnums>();
+  EXPECT_EQ(s["properties"]["mode"]["type"], "string");
+  EXPECT_EQ(s["properties"]["mode"]["enum"], json::array({"fast", "exact", "careful"}));
+  EXPECT_EQ(s["properties"]["mode"]["default"], "exact");
+  EXPECT_EQ(s["properties"]["stages"]["items"]["enum"].size(), 3u);
+  EXPECT_EQ(s["properties"]["fallback"]["nullable"], true);
+}
+
+TEST(ConfigEnum, ErrorsNameTheFieldAndTheChoices) {
+  auto error = [](const char* text) -> std::string {
+    try {
+      config::parse<WithEnums>(json::parse(text));
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_EQ(error(R"({"mode":"slow"})"),
+            "config.mode: must be one of [fast, exact, careful], got \"slow\"");
+  EXPECT_EQ(error(R"({"stages":["fast",3]})"), "config.stages[1]: expected string, got integer 3");
+  EXPECT_EQ(error(R"({"mode":"fast"})"), "");
+}
+
+TEST(ConfigEnum, ConvertsOutsideConfigs) {
+  EXPECT_STREQ(enum_name(Mode::kFast), "fast");
+  EXPECT_STREQ(enum_name(static_cast<Mode>(17)), "<invalid enum value>");
+  EXPECT_EQ(find_enum<Mode>("exact"), Mode::kExact);
+  EXPECT_FALSE(find_enum<Mode>("Exact").has_value());
+  EXPECT_EQ(parse_enum<Mode>("careful", "x"), Mode::kCareful);
+  EXPECT_THROW(parse_enum<Mode>("", "x"), ConfigError);
+  EXPECT_EQ(enum_name_list<Mode>(), (std::vector<std::string>{"fast", "exact", "careful"}));
 }
 
 }  // namespace

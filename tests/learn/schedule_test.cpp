@@ -25,3 +25,28 @@ TEST(Schedule, NoWarmupStartsAtBase) {
 
 }  // namespace
 }  // namespace reorient::learn
+
+#include <torch/torch.h>
+
+namespace reorient::learn {
+namespace {
+
+TEST(SetLearningRate, SetsEveryAdamGroupAndRefusesOthers) {
+  auto a = torch::zeros({2}, torch::requires_grad());
+  auto b = torch::zeros({3}, torch::requires_grad());
+  torch::optim::Adam adam({a}, torch::optim::AdamOptions(1e-3));
+  adam.add_param_group(
+      torch::optim::OptimizerParamGroup({b}, std::make_unique<torch::optim::AdamOptions>(5e-4)));
+  set_learning_rate(adam, 0.25);
+  for (auto& g : adam.param_groups())
+    EXPECT_DOUBLE_EQ(static_cast<torch::optim::AdamOptions&>(g.options()).lr(), 0.25);
+  torch::optim::AdamW adamw({a}, torch::optim::AdamWOptions(1e-3));
+  set_learning_rate(adamw, 0.5);
+  EXPECT_DOUBLE_EQ(
+      static_cast<torch::optim::AdamWOptions&>(adamw.param_groups()[0].options()).lr(), 0.5);
+  torch::optim::SGD sgd({a}, torch::optim::SGDOptions(0.1));
+  EXPECT_THROW(set_learning_rate(sgd, 0.5), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace reorient::learn
