@@ -129,15 +129,73 @@ export const get = (path, opts) => request(path, opts);
 export const post = (path, body, opts = {}) => request(path, { ...opts, method: 'POST', body });
 export const del = (path, opts = {}) => request(path, { ...opts, method: 'DELETE' });
 
-/** `/api/jobs/{id}` + suffix, with the id escaped. */
-export const jobPath = (id, suffix = '') => `/api/jobs/${encodeURIComponent(id)}${suffix}`;
+// ---- the contract with api/openapi.yaml ---------------------------------------------------
+
+/** The fields of a job document (schemas Job / JobDetail) that lib/jobs.js normalizeJob reads. */
+const JOB_READS = ['id', 'kind', 'name', 'state', 'created_at', 'started_at', 'finished_at', 'progress.fraction',
+  'progress.message', 'progress.eta_s', 'error', 'cancel_requested', 'summary', 'spec.config'];
+
+/**
+ * Every endpoint the dashboard calls, keyed by its operationId in api/openapi.yaml: the method,
+ * the path template, the query parameters the client sends and the fields of the (JSON, 2xx)
+ * response it reads (`a.b`: property b of property a; `a[]`: each item of array a; `[]`: each
+ * item of a top-level array). Requests are built from this table only (apiPath), and
+ * tests/browser/contract.test.mjs checks it against openapi.yaml and the mock server, so the
+ * client, the document and the mock cannot drift apart unnoticed.
+ */
+export const ENDPOINTS = {
+  getVersion: { method: 'GET', path: '/api/version', reads: ['version'] },
+  listKinds: { method: 'GET', path: '/api/kinds', reads: ['[].kind', '[].description', '[].schema', '[].defaults'] },
+  listPresets: { method: 'GET', path: '/api/presets', reads: ['presets[].name', 'presets[].spec.kind', 'presets[].spec.name', 'presets[].spec.config'] },
+  listJobs: { method: 'GET', path: '/api/jobs', query: ['state', 'kind', 'limit'], reads: [...JOB_READS.map((f) => `jobs[].${f}`), 'total'] },
+  submitJob: { method: 'POST', path: '/api/jobs', reads: ['id'] },
+  getJob: { method: 'GET', path: '/api/jobs/{id}', reads: JOB_READS },
+  deleteJob: { method: 'DELETE', path: '/api/jobs/{id}', reads: [] },
+  cancelJob: { method: 'POST', path: '/api/jobs/{id}/cancel', reads: ['state', 'cancel_requested'] },
+  resumeJob: { method: 'POST', path: '/api/jobs/{id}/resume', reads: ['state'] },
+  getMetrics: { method: 'GET', path: '/api/jobs/{id}/metrics', query: ['after_id'],
+    reads: ['metrics[].id', 'metrics[].step', 'metrics[].name', 'metrics[].value', 'next_after_id'] },
+  streamEvents: { method: 'GET', path: '/api/jobs/{id}/events', query: ['last_event_id'], reads: [] },
+  getLog: { method: 'GET', path: '/api/jobs/{id}/log', query: ['tail'], reads: [] },
+  listArtifacts: { method: 'GET', path: '/api/jobs/{id}/artifacts', reads: ['artifacts[].path', 'artifacts[].size'] },
+  getArtifact: { method: 'GET', path: '/api/jobs/{id}/artifacts/{path}', reads: [] },
+  listSnapshots: { method: 'GET', path: '/api/jobs/{id}/snapshots', reads: ['snapshots[].sid', 'snapshots[].kind', 'snapshots[].name', 'snapshots[].step'] },
+  getCloud: { method: 'GET', path: '/api/jobs/{id}/clouds/{sid}', reads: [] },
+  getLatestFrame: { method: 'GET', path: '/api/jobs/{id}/frames/latest', reads: [] },
+};
+
+/** The fields of an error answer (schema Problem) that ApiError reads. */
+export const PROBLEM_READS = ['title', 'detail', 'field'];
+
+/**
+ * The URL of an endpoint of ENDPOINTS: path parameters filled in (escaped; `path` may hold
+ * slashes, escaped per segment), then the query parameters given (null / undefined / '' are
+ * left out). Throws on an unknown endpoint, a missing path parameter or an undeclared query
+ * parameter, so every request the client makes is one the table declares.
+ * @param {keyof typeof ENDPOINTS} op
+ */
+export function apiPath(op, params = {}, query = {}) {
+  const ep = ENDPOINTS[op];
+  if (!ep) throw new Error(`unknown endpoint ${op}`);
+  const path = ep.path.replace(/\{(\w+)\}/g, (_, k) => {
+    const v = params[k];
+    if (v === undefined || v === null || v === '') throw new Error(`${op}: no ${k}`);
+    return k === 'path' ? String(v).split('/').map(encodeURIComponent).join('/') : encodeURIComponent(String(v));
+  });
+  const q = new URLSearchParams();
+  for (const [k, v] of Object.entries(query)) {
+    if (!(ep.query ?? []).includes(k)) throw new Error(`${op}: undeclared query parameter ${k}`);
+    if (v !== undefined && v !== null && v !== '') q.set(k, String(v));
+  }
+  const qs = q.toString();
+  return qs ? `${path}?${qs}` : path;
+}
 
 /** The URL with the stored token as the `access_token` query parameter (for EventSource). */
-export function withToken(url, extra = {}) {
+export function withToken(url) {
   const u = new URL(url, location.href);
   const token = currentToken();
   if (token) u.searchParams.set('access_token', token);
-  for (const [k, v] of Object.entries(extra)) if (v !== undefined && v !== null && v !== '') u.searchParams.set(k, String(v));
   return u.pathname + u.search;
 }
 

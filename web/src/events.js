@@ -9,7 +9,7 @@
 // 404, wrong content type), the lookup asks for a token on a 401 and the stream is reopened
 // with the last id seen as `last_event_id`, until the job is terminal.
 
-import { get, jobPath, withToken } from './api.js';
+import { apiPath, get, withToken } from './api.js';
 import { isTerminal, normalizeJob } from './lib/jobs.js';
 
 export const EVENT_TYPES = ['metric', 'progress', 'state', 'snapshot', 'artifact', 'log', 'end'];
@@ -37,7 +37,7 @@ export class JobStream {
   open() {
     if (this.closed) return;
     this.onStatus('connecting');
-    const url = withToken(jobPath(this.jobId, '/events'), { last_event_id: this.lastId });
+    const url = withToken(apiPath('streamEvents', { id: this.jobId }, { last_event_id: this.lastId }));
     const es = new EventSource(url);
     this.es = es;
     es.onopen = () => {
@@ -66,7 +66,7 @@ export class JobStream {
     if (this.checking) return false;
     this.checking = true;
     try {
-      const job = normalizeJob(await get(jobPath(this.jobId)));
+      const job = normalizeJob(await get(apiPath('getJob', { id: this.jobId })));
       if (es !== this.es || this.closed) return true;
       if (isTerminal(job.state)) {
         this.onEvent('state', { state: job.state, job: job.raw }, '');

@@ -2,7 +2,7 @@
 // mount function returns its cleanup (streams, timers, WebGL), called when the route changes.
 
 import './style.css';
-import { changeToken, get } from './api.js';
+import { apiPath, changeToken, get } from './api.js';
 import { mountJobs } from './pages/jobs.js';
 import { mountSubmit } from './pages/submit.js';
 import { mountJob } from './pages/job.js';
@@ -44,7 +44,7 @@ document.getElementById('token-button').addEventListener('click', async () => {
   if (t !== null) route();
 });
 
-get('/api/version')
+get(apiPath('getVersion'))
   .then((v) => {
     if (v && typeof v === 'object' && v.version) document.getElementById('server-info').textContent = `server ${v.version}`;
   })

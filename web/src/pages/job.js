@@ -3,7 +3,7 @@
 // artifacts), the latest point cloud, the latest frame, the log tail, the artifacts and the
 // resolved config. History comes over REST; live updates over SSE.
 
-import { ApiError, del, downloadWithToken, get, hasToken, jobPath, post } from '../api.js';
+import { ApiError, apiPath, del, downloadWithToken, get, hasToken, post } from '../api.js';
 import { JobStream } from '../events.js';
 import { decodeCloud } from '../lib/cloud.js';
 import { formatBytes, formatDateTime, formatDuration, formatNumber } from '../lib/format.js';
@@ -37,7 +37,7 @@ async function fetchMetrics(id) {
   let lastId = null;
   let after = null;
   for (let page = 0; page < METRIC_PAGES_MAX; page++) {
-    const doc = await get(jobPath(id, after === null ? '/metrics' : `/metrics?after_id=${encodeURIComponent(after)}`));
+    const doc = await get(apiPath('getMetrics', { id }, { after_id: after }));
     points.push(...normalizeMetrics(doc));
     for (const row of Array.isArray(doc?.metrics) ? doc.metrics : []) {
       if (Number.isSafeInteger(row?.id) && (lastId === null || row.id > lastId)) lastId = row.id;
@@ -229,7 +229,7 @@ export function mountJob(root, jobId) {
 
   async function loadJob() {
     try {
-      const raw = await get(jobPath(jobId));
+      const raw = await get(apiPath('getJob', { id: jobId }));
       if (!alive) return;
       const wasTerminal = job ? isTerminal(job.state) : null;
       job = normalizeJob(raw);
@@ -262,7 +262,7 @@ export function mountJob(root, jobId) {
     btn.disabled = true;
     let keepDisabled = false;
     try {
-      const r = await post(jobPath(jobId, `/${what}`));
+      const r = await post(apiPath(what === 'cancel' ? 'cancelJob' : 'resumeJob', { id: jobId }));
       if (r && typeof r === 'object' && (r.state || r.status)) {
         job = normalizeJob({ ...job?.raw, ...r });
         renderHeader();
@@ -283,7 +283,7 @@ export function mountJob(root, jobId) {
   async function remove() {
     if (!confirm(`Delete job ${jobId} and its files?`)) return;
     try {
-      await del(jobPath(jobId));
+      await del(apiPath('deleteJob', { id: jobId }));
       location.hash = '#/';
     } catch (e) {
       showError(`Delete failed: ${e.message}`);
@@ -353,7 +353,7 @@ export function mountJob(root, jobId) {
     if (Date.now() - overlayChoicesAt < 5000) return;
     overlayChoicesAt = Date.now();
     try {
-      const { jobs } = normalizeJobList(await get('/api/jobs?limit=200'));
+      const { jobs } = normalizeJobList(await get(apiPath('listJobs', {}, { limit: 200 })));
       if (!alive) return;
       const others = jobs.filter((j) => j.id !== jobId && !overlays.has(j.id));
       // the same kind first
@@ -380,7 +380,7 @@ export function mountJob(root, jobId) {
     const entry = overlays.get(id);
     if (!entry) return;
     try {
-      const [raw, metrics] = await Promise.all([get(jobPath(id)), fetchMetrics(id)]);
+      const [raw, metrics] = await Promise.all([get(apiPath('getJob', { id })), fetchMetrics(id)]);
       if (!alive || overlays.get(id) !== entry) return;
       entry.job = normalizeJob(raw);
       entry.set = new SeriesSet();
@@ -439,7 +439,7 @@ export function mountJob(root, jobId) {
     }
     cloudInFlight = true;
     try {
-      const buf = await get(jobPath(jobId, `/clouds/${encodeURIComponent(snap.sid)}`), { as: 'arrayBuffer' });
+      const buf = await get(apiPath('getCloud', { id: jobId, sid: snap.sid }), { as: 'arrayBuffer' });
       const cloud = decodeCloud(buf);
       const v = await ensureViewer();
       if (!alive || !v) return;
@@ -471,7 +471,7 @@ export function mountJob(root, jobId) {
     }
     frameLoading = true;
     try {
-      const blob = await get(jobPath(jobId, '/frames/latest'), { as: 'blob' });
+      const blob = await get(apiPath('getLatestFrame', { id: jobId }), { as: 'blob' });
       if (!alive) return;
       const url = URL.createObjectURL(blob);
       await new Promise((resolve, reject) => {
@@ -510,7 +510,7 @@ export function mountJob(root, jobId) {
 
   async function loadLog() {
     try {
-      const text = await get(jobPath(jobId, `/log?tail=${LOG_TAIL_LINES}`), { as: 'text' });
+      const text = await get(apiPath('getLog', { id: jobId }, { tail: LOG_TAIL_LINES }), { as: 'text' });
       if (!alive) return;
       const lines = text.split('\n');
       const tail = lines.length > LOG_TAIL_LINES + 1 ? lines.slice(-LOG_TAIL_LINES - 1).join('\n') : text;
@@ -533,11 +533,11 @@ export function mountJob(root, jobId) {
 
   async function loadArtifacts() {
     try {
-      const list = normalizeArtifacts(await get(jobPath(jobId, '/artifacts')));
+      const list = normalizeArtifacts(await get(apiPath('listArtifacts', { id: jobId })));
       if (!alive) return;
       list.sort((a, b) => a.path.localeCompare(b.path));
       setChildren(artifactBody, list.map((a) => {
-        const href = jobPath(jobId, `/artifacts/${a.path.split('/').map(encodeURIComponent).join('/')}`);
+        const href = apiPath('getArtifact', { id: jobId, path: a.path });
         const filename = a.path.split('/').pop();
         const link = h('a', { href, download: filename, onclick: (e) => {
           if (!hasToken()) return; // a plain link works without a token
@@ -557,7 +557,7 @@ export function mountJob(root, jobId) {
   async function loadSnapshots() {
     // optional endpoint: the snapshots published so far (the stream brings new ones)
     try {
-      const list = normalizeSnapshotList(await get(jobPath(jobId, '/snapshots')));
+      const list = normalizeSnapshotList(await get(apiPath('listSnapshots', { id: jobId })));
       for (const s of list) if (s.kind === 'cloud') noteCloud(s);
       const frames = list.filter((s) => s.kind === 'frame');
       if (frames.length) frameSnap = frames.reduce((a, b) => (b.step >= a.step ? b : a));

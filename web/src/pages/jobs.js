@@ -2,7 +2,7 @@
 // kind (kept in the URL: #/?state=running&kind=encoder.train); refreshed every 2 s. Two jobs
 // ticked in the id column open side by side in the report (#/report?a=..&b=..).
 
-import { get } from '../api.js';
+import { apiPath, get } from '../api.js';
 import { KNOWN_STATES, estimateEta, normalizeJobList } from '../lib/jobs.js';
 import { formatDateTime, formatDuration } from '../lib/format.js';
 import { h, progressBar, setChildren, stateBadge } from '../ui/dom.js';
@@ -65,7 +65,7 @@ export function mountJobs(root, params) {
     stateSel.value = filter.state;
   }
 
-  get('/api/kinds')
+  get(apiPath('listKinds'))
     .then((kinds) => {
       for (const k of Array.isArray(kinds) ? kinds : []) if (k?.kind) knownKinds.add(k.kind);
       if (alive) syncKindOptions();
@@ -79,11 +79,8 @@ export function mountJobs(root, params) {
     if (inFlight) inFlight.abort();
     const ctl = new AbortController();
     inFlight = ctl;
-    const q = new URLSearchParams({ limit: '200' });
-    if (filter.state) q.set('state', filter.state);
-    if (filter.kind) q.set('kind', filter.kind);
     try {
-      const doc = await get(`/api/jobs?${q}`, { signal: ctl.signal });
+      const doc = await get(apiPath('listJobs', {}, { limit: 200, state: filter.state, kind: filter.kind }), { signal: ctl.signal });
       if (!alive) return;
       let { jobs, total } = normalizeJobList(doc);
       // the server filters; filter here too in case it ignores a parameter

@@ -5,7 +5,7 @@
 // charts, one angle scale for the t-SNEs) and follow each other (axis pair, camera). A compare
 // table on top lists the summary numbers of both columns and their difference.
 
-import { ApiError, get, jobPath } from '../api.js';
+import { ApiError, apiPath, get } from '../api.js';
 import {
   compareRows,
   diagnosticArtifacts,
@@ -62,7 +62,7 @@ export function mountReport(root, params) {
   }
 
   // ---- job choices -------------------------------------------------------------------------
-  get('/api/jobs?limit=200').then((doc) => {
+  get(apiPath('listJobs', {}, { limit: 200 })).then((doc) => {
     if (!alive) return;
     const { jobs } = normalizeJobList(doc);
     // diagnostics jobs first, newest first within each group (the server's order)
@@ -92,7 +92,7 @@ export function mountReport(root, params) {
 
   async function loadJob(id) {
     try {
-      const [raw, arts] = await Promise.all([get(jobPath(id)), get(jobPath(id, '/artifacts'))]);
+      const [raw, arts] = await Promise.all([get(apiPath('getJob', { id })), get(apiPath('listArtifacts', { id }))]);
       return { id, job: normalizeJob(raw), artifacts: diagnosticArtifacts(normalizeArtifacts(arts)), error: '' };
     } catch (e) {
       return { id, job: null, artifacts: [], error: e instanceof ApiError && e.status === 404 ? `no job ${id}` : e.message };

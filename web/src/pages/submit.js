@@ -3,7 +3,7 @@
 // POST /api/jobs. A 422 answer names the offending field (`config.optimizer.lr`): the error is
 // shown on that field.
 
-import { ApiError, get, idempotencyKey, post } from '../api.js';
+import { ApiError, apiPath, get, idempotencyKey, post } from '../api.js';
 import { normalizePresets } from '../lib/jobs.js';
 import { defaultsOf } from '../lib/schema.js';
 import { h, setChildren } from '../ui/dom.js';
@@ -157,7 +157,7 @@ export function mountSubmit(root, params) {
     }
     submitBtn.disabled = true;
     try {
-      const created = await post('/api/jobs', spec, { headers: { 'Idempotency-Key': key } });
+      const created = await post(apiPath('submitJob'), spec, { headers: { 'Idempotency-Key': key } });
       const id = created?.id ?? created?.job?.id;
       if (id === undefined || id === null) throw new ApiError(500, { title: 'The server did not return the new job\'s id' });
       key = idempotencyKey();
@@ -180,7 +180,7 @@ export function mountSubmit(root, params) {
 
   (async () => {
     try {
-      const doc = await get('/api/kinds');
+      const doc = await get(apiPath('listKinds'));
       kinds = (Array.isArray(doc) ? doc : doc?.kinds ?? []).filter((k) => k && typeof k.kind === 'string');
     } catch (e) {
       return showBanner(`Cannot load the job kinds: ${e.message}`);
@@ -188,7 +188,7 @@ export function mountSubmit(root, params) {
     if (!alive) return;
     setChildren(kindSel, kinds.map((k) => h('option', { value: k.kind }, k.kind)));
     try {
-      presets = normalizePresets(await get('/api/presets')).filter((p) => kindOf(p.spec.kind));
+      presets = normalizePresets(await get(apiPath('listPresets'))).filter((p) => kindOf(p.spec.kind));
     } catch {
       presets = []; // the server has no presets endpoint: the selector stays hidden
     }

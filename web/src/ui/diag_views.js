@@ -4,7 +4,7 @@
 //
 // A view module exports mount(host, data, ctx) → {el, destroy(), follow?(type, value)}.
 
-import { get, jobPath } from '../api.js';
+import { apiPath, get } from '../api.js';
 import { readDiagnostic } from '../lib/diagnostics.js';
 
 const MODULES = {
@@ -17,7 +17,7 @@ const MODULES = {
 
 export const viewModule = (diagnostic) => (MODULES[diagnostic] ? MODULES[diagnostic]() : Promise.reject(new Error(`no view for ${diagnostic}`)));
 
-const artifactPath = (jobId, path) => jobPath(jobId, `/artifacts/${path.split('/').map(encodeURIComponent).join('/')}`);
+const artifactPath = (jobId, path) => apiPath('getArtifact', { id: jobId, path });
 
 /** A diagnostic artifact (lib/diagnostics.js diagnosticArtifacts entry) of a job, read; throws
  * when it does not hold a diagnostic. */

@@ -3,7 +3,7 @@
 // with its interactive view; hidden while the job has none. New artifacts of a running job
 // are added as they appear. Its head links to the report page with this job in column A.
 
-import { get } from '../api.js';
+import { apiPath, get } from '../api.js';
 import { diagnosticArtifacts, diagnosticInfo } from '../lib/diagnostics.js';
 import { normalizeJobList } from '../lib/jobs.js';
 import { h, setChildren } from './dom.js';
@@ -101,7 +101,7 @@ export class DiagnosticsPanel {
     if (Date.now() - this.choicesAt < 5000) return;
     this.choicesAt = Date.now();
     try {
-      const { jobs } = normalizeJobList(await get('/api/jobs?limit=200'));
+      const { jobs } = normalizeJobList(await get(apiPath('listJobs', {}, { limit: 200 })));
       if (!this.alive) return;
       const others = jobs.filter((j) => j.id !== this.jobId);
       const rank = (j) => (j.kind === this.kind ? 0 : j.kind.startsWith('diagnostics.') ? 1 : 2);
