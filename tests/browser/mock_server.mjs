@@ -299,7 +299,8 @@ class Job {
   }
 
   emit(type, data) {
-    const ev = { id: this.nextEventId++, type, data };
+    // like the real server (server/sse.cpp), every event but a metric carries its time
+    const ev = { id: this.nextEventId++, type, data: type === 'metric' ? data : { ...data, time: Date.now() / 1000 } };
     this.events.push(ev);
     for (const l of this.listeners) l(ev);
   }
@@ -308,7 +309,7 @@ class Job {
     this.state = state;
     Object.assign(this, extra);
     if (TERMINAL.has(state)) this.finished_at = new Date().toISOString();
-    this.emit('state', { state, message: this.message, error: this.error });
+    this.emit('state', { state, ...(this.error ? { error: this.error } : {}) });
     if (TERMINAL.has(state)) for (const l of this.listeners) l(null);
   }
 
@@ -383,9 +384,9 @@ class Job {
   }
 
   snapshot(kind, name, step, bytes, mime) {
-    const sid = String(Job.nextSnapshotId++); // numeric, unique across jobs, like store row ids
-    const meta = { sid, kind, name, step };
-    this.snapshots.set(sid, { meta, bytes, mime });
+    const sid = Job.nextSnapshotId++; // unique across jobs, like store row ids
+    const meta = { sid, kind, name, step, mime, size: bytes.length };
+    this.snapshots.set(String(sid), { meta, bytes, mime });
     this.emit('snapshot', meta);
   }
 
@@ -545,7 +546,7 @@ export function startMockServer({ port = 0, host = '127.0.0.1', webDir = path.jo
     if (p === '/api/health') return json(res, 200, { status: 'ok' });
     if (p === '/api/version') return json(res, 200, { name: 'reorient', version: '0.0.0-mock' });
     if (p === '/api/kinds') return json(res, 200, KINDS.map((k) => ({ kind: k.kind, description: k.description, schema: k.schema, defaults: defaultsOf(k.schema) })));
-    if (p === '/api/presets') return json(res, 200, presets);
+    if (p === '/api/presets') return json(res, 200, { presets });
     if (p === '/api/jobs' && req.method === 'POST') {
       const key = req.headers['idempotency-key'];
       if (key && idempotency.has(key)) {
@@ -581,7 +582,7 @@ export function startMockServer({ port = 0, host = '127.0.0.1', webDir = path.jo
       const total = list.length;
       const offset = Number(url.searchParams.get('offset') ?? 0) || 0;
       const limit = Number(url.searchParams.get('limit') ?? 100) || 100;
-      return json(res, 200, { jobs: list.slice(offset, offset + limit).map((j) => j.toJSON()), total });
+      return json(res, 200, { jobs: list.slice(offset, offset + limit).map((j) => j.toJSON()), total, limit, offset });
     }
     if (!m) return problem(res, 404, 'Not Found', `${req.method} ${p}`);
     const job = jobs.get(decodeURIComponent(m[1]));
@@ -631,9 +632,9 @@ export function startMockServer({ port = 0, host = '127.0.0.1', webDir = path.jo
     if (sub === 'snapshots') {
       const kind = url.searchParams.get('kind');
       const list = [...job.snapshots.values()].map((s) => s.meta).filter((s) => !kind || s.kind === kind).reverse();
-      return json(res, 200, { snapshots: list.slice(0, Number(url.searchParams.get('limit') ?? 100) || 100) });
+      return json(res, 200, { job_id: Number(job.id), snapshots: list.slice(0, Number(url.searchParams.get('limit') ?? 100) || 100) });
     }
-    if (sub === 'artifacts') return json(res, 200, { artifacts: [...job.artifacts].map(([ap, b]) => ({ path: ap, size: b.length })) });
+    if (sub === 'artifacts') return json(res, 200, { job_id: Number(job.id), artifacts: [...job.artifacts].map(([ap, b]) => ({ path: ap, size: b.length })) });
     if (sub.startsWith('artifacts/')) {
       const ap = decodeURIComponent(sub.slice('artifacts/'.length));
       const b = job.artifacts.get(ap);
