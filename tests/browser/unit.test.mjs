@@ -6,7 +6,10 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { decodeCloud, cloudBounds, groupColors, GROUP_PALETTE, CloudFormatError } from '../../web/src/lib/cloud.js';
 import { Series, SeriesSet, ema } from '../../web/src/lib/series.js';
-import { normalizeJob, normalizeJobList, normalizeMetrics, parseMetricsCsv, normalizeArtifacts, normalizePresets, estimateEta, isTerminal } from '../../web/src/lib/jobs.js';
+import {
+  estimateEta, isTerminal, metricPoint, normalizeArtifacts, normalizeJob, normalizeJobList, normalizeMetrics, normalizePresets, normalizeSnapshot,
+  normalizeSnapshotList, parseMetricsCsv,
+} from '../../web/src/lib/jobs.js';
 import { fieldKind, parseList, nearestField, splitPath, constraintHint, defaultsOf } from '../../web/src/lib/schema.js';
 import { formatBytes, formatDuration, formatNumber, toDate } from '../../web/src/lib/format.js';
 import {
@@ -88,51 +91,62 @@ test('ema is debiased and passes non-finite values through', () => {
   assert.ok(Math.abs(n[2] - 1) < 1e-12);
 });
 
-test('normalizeJob accepts the shapes the server may send', () => {
-  const a = normalizeJob({ id: 7, kind: 'k', state: 'RUNNING', progress: { fraction: 0.25, message: 'm', eta_s: 12 }, created_at: 1700000000 });
+test('normalizeJob reads the Job document of api/openapi.yaml', () => {
+  const a = normalizeJob({ id: 7, kind: 'k', name: 'n', state: 'running', progress: { fraction: 0.25, message: 'm', eta_s: 12 }, created_at: 1700000000, started_at: 1700000001, finished_at: null, error: null, cancel_requested: true, spec: { kind: 'k', config: { a: 1 } } });
   assert.equal(a.id, '7');
+  assert.equal(a.kind, 'k');
+  assert.equal(a.name, 'n');
   assert.equal(a.state, 'running');
   assert.equal(a.fraction, 0.25);
   assert.equal(a.message, 'm');
   assert.equal(a.eta, 12);
   assert.equal(a.created.getTime(), 1700000000000);
-  const b = normalizeJob({ id: 'x', status: 'succeeded', spec: { kind: 'assets.sample', name: 'n' } });
-  assert.equal(b.kind, 'assets.sample');
-  assert.equal(b.name, 'n');
-  assert.equal(b.fraction, 1);
-  assert.equal(normalizeJob({ progress: 3 }).fraction, 1);
+  assert.equal(a.started.getTime(), 1700000001000);
+  assert.equal(a.finished, null);
+  assert.equal(a.error, '');
+  assert.equal(a.cancelRequested, true);
+  assert.deepEqual(a.config, { a: 1 });
+  const b = normalizeJob({ id: 8, state: 'succeeded', progress: { fraction: 0.5 }, error: 'boom' });
+  assert.equal(b.fraction, 1, 'a succeeded job is done');
+  assert.equal(b.error, 'boom');
+  assert.equal(normalizeJob({ progress: { fraction: 3 } }).fraction, 1);
   assert.equal(normalizeJob({}).fraction, null);
-  assert.equal(normalizeJobList([{ id: 1 }]).jobs.length, 1);
+  assert.equal(normalizeJob({}).state, 'unknown');
   assert.equal(normalizeJobList({ jobs: [{ id: 1 }, { id: 2 }], total: 9 }).total, 9);
+  assert.equal(normalizeJobList({ jobs: [{ id: 1 }] }).jobs.length, 1);
   assert.ok(isTerminal('interrupted'));
   assert.ok(!isTerminal('running'));
 });
 
 test('estimateEta extrapolates when the server gives none', () => {
   const now = Date.parse('2026-01-01T00:01:00Z');
-  const job = normalizeJob({ state: 'running', progress: 0.5, started_at: '2026-01-01T00:00:00Z' });
+  const job = normalizeJob({ state: 'running', progress: { fraction: 0.5, eta_s: null }, started_at: Date.parse('2026-01-01T00:00:00Z') / 1000 });
   assert.equal(estimateEta(job, now), 60);
-  assert.equal(estimateEta(normalizeJob({ state: 'succeeded', eta_s: 5 }), now), null);
-  assert.equal(estimateEta(normalizeJob({ state: 'running', eta_s: 5 }), now), 5);
+  assert.equal(estimateEta(normalizeJob({ state: 'succeeded', progress: { eta_s: 5 } }), now), null);
+  assert.equal(estimateEta(normalizeJob({ state: 'running', progress: { eta_s: 5 } }), now), 5);
 });
 
-test('normalizeMetrics reads points, series maps and CSV', () => {
+test('normalizeMetrics reads a metric page, metricPoint a row or event, parseMetricsCsv the CSV', () => {
   const want = [{ name: 'loss', step: 1, value: 0.5 }];
-  assert.deepEqual(normalizeMetrics({ metrics: [{ step: 1, name: 'loss', value: 0.5, wall_time: 3 }] }), want);
-  assert.deepEqual(normalizeMetrics([{ step: 1, name: 'loss', value: 0.5 }]), want);
-  assert.deepEqual(normalizeMetrics({ series: { loss: [[1, 0.5]] } }), want);
-  assert.deepEqual(normalizeMetrics({ metrics: { loss: [{ step: 1, value: 0.5 }] } }), want);
+  assert.deepEqual(normalizeMetrics({ job_id: 1, metrics: [{ id: 4, step: 1, name: 'loss', value: 0.5, wall_time: 3 }], next_after_id: null }), want);
   assert.deepEqual(normalizeMetrics({ metrics: [{ step: 'x', name: 'loss', value: 1 }] }), []);
+  assert.deepEqual(normalizeMetrics(null), []);
+  assert.deepEqual(metricPoint({ step: 1, name: 'loss', value: 0.5, wall_time: 3 }), want[0]);
+  assert.equal(metricPoint({ step: 1, value: 0.5 }), null);
   assert.deepEqual(parseMetricsCsv('step,name,value,wall_time\n1,loss,0.5,3\n'), want);
 });
 
-test('normalizeArtifacts and normalizePresets', () => {
-  assert.deepEqual(normalizeArtifacts({ artifacts: [{ path: 'a.ply', size: 3 }, 'b.png'] }), [{ path: 'a.ply', size: 3 }, { path: 'b.png', size: null }]);
-  const p = normalizePresets([{ name: 'x_small', spec: { kind: 'k', name: 'N', config: { a: 1 } } }, { file: 'configs/y.json', kind: 'k2', config: {} }, { nope: 1 }]);
-  assert.equal(p.length, 2);
+test('normalizeArtifacts, normalizeSnapshotList and normalizePresets', () => {
+  assert.deepEqual(normalizeArtifacts({ job_id: 1, artifacts: [{ path: 'a.ply', size: 3, announced: true }, { path: 'b.png' }, { size: 1 }] }),
+    [{ path: 'a.ply', size: 3 }, { path: 'b.png', size: null }]);
+  assert.deepEqual(normalizeSnapshotList({ job_id: 1, snapshots: [{ sid: 12, kind: 'frame', name: 'top', step: 4, mime: 'image/png' }, { kind: 'cloud' }] }),
+    [{ sid: '12', kind: 'frame', name: 'top', step: 4 }]);
+  assert.equal(normalizeSnapshot({ sid: 3, kind: 'cloud' }).step, 0);
+  const p = normalizePresets({ presets: [{ name: 'x_small', file: 'configs/x_small.json', spec: { kind: 'k', name: 'N', config: { a: 1 } } }, { name: 'bad', file: 'configs/bad.json', error: 'does not parse' }] });
+  assert.equal(p.length, 1);
   assert.equal(p[0].label, 'x_small');
-  assert.equal(p[1].label, 'y');
-  assert.equal(p[1].spec.kind, 'k2');
+  assert.equal(p[0].title, 'N');
+  assert.deepEqual(p[0].spec, { kind: 'k', name: 'N', config: { a: 1 } });
 });
 
 test('schema helpers: kinds, lists, paths, hints, defaults', () => {

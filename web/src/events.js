@@ -1,8 +1,9 @@
 // The live event stream of one job (`GET /api/jobs/{id}/events`, Server-Sent Events).
 //
+// Every event has an `event:` line naming its type (api/openapi.yaml streamEvents).
 // EventSource reconnects by itself after a dropped connection and sends Last-Event-ID, so the
 // server resumes where the stream stopped. The stream is closed here once the job is terminal:
-// after a terminal `state` event (or an `end` event) and after the server closes the stream
+// after a terminal `state` event and after the server closes the stream
 // (as it does at job end), the job is looked up over REST and the stream stops if the job has
 // ended. (A terminal state alone is not enough: a stream opened after a resume replays the
 // state the job had before it.) If the server refuses the stream (EventSource gives up: 401,
@@ -12,7 +13,21 @@
 import { apiPath, get, withToken } from './api.js';
 import { isTerminal, normalizeJob } from './lib/jobs.js';
 
-export const EVENT_TYPES = ['metric', 'progress', 'state', 'snapshot', 'artifact', 'log', 'end'];
+export const EVENT_TYPES = ['metric', 'progress', 'state', 'snapshot', 'artifact', 'log'];
+
+/**
+ * The fields of each event type's data that the dashboard reads (pages/job.js and its panels,
+ * through lib/jobs.js metricPoint / normalizeSnapshot), checked against the Event description
+ * of api/openapi.yaml by tests/browser/contract.test.mjs.
+ */
+export const EVENT_READS = {
+  metric: ['step', 'name', 'value'],
+  progress: ['fraction', 'message', 'eta_s'],
+  state: ['state', 'error'],
+  snapshot: ['sid', 'kind', 'name', 'step'],
+  artifact: [],
+  log: [],
+};
 
 export class JobStream {
   /**
@@ -45,20 +60,15 @@ export class JobStream {
       this.onStatus('live');
     };
     for (const type of EVENT_TYPES) es.addEventListener(type, (e) => this.dispatch(type, e));
-    es.onmessage = (e) => {
-      // an event without an `event:` line: accept {type, data} envelopes
-      const d = parse(e.data);
-      if (d && typeof d.type === 'string') this.dispatch(d.type, e, d.data ?? d);
-    };
     es.onerror = () => this.handleError(es);
   }
 
-  dispatch(type, e, data = parse(e.data)) {
+  dispatch(type, e) {
     if (this.closed) return;
+    const data = parse(e.data);
     if (e.lastEventId) this.lastId = e.lastEventId;
     this.onEvent(type, data, e.lastEventId);
-    const state = type === 'state' ? data?.state ?? data?.status : null;
-    if (type === 'end' || (state && isTerminal(state))) this.checkEnded(this.es);
+    if (type === 'state' && isTerminal(data?.state)) this.checkEnded(this.es);
   }
 
   /** Looks the job up; ends the stream when it is terminal. True when it ended. */

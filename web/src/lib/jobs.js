@@ -1,66 +1,52 @@
-// Tolerant readers of the server's job, metric and artifact documents. The server may grow or
-// rename optional fields; these functions accept the shapes listed next to each and never
-// throw on a missing optional field.
+// Readers of the server's job, metric, artifact, snapshot and preset documents, in the shapes
+// api/openapi.yaml gives them (tests/browser/contract.test.mjs keeps the two in step). They
+// never throw on a missing optional field or a malformed value.
 
 import { toDate } from './format.js';
 
 /** Job states after which nothing more happens until a resume. */
-export const TERMINAL_STATES = new Set(['succeeded', 'failed', 'cancelled', 'canceled', 'interrupted']);
+export const TERMINAL_STATES = new Set(['succeeded', 'failed', 'cancelled', 'interrupted']);
 /** States in which a job can be resumed from its last checkpoint. */
-export const RESUMABLE_STATES = new Set(['interrupted', 'cancelled', 'canceled', 'failed']);
+export const RESUMABLE_STATES = new Set(['interrupted', 'cancelled', 'failed']);
 /** Filter choices on the job list (the server may report others; they show as they are). */
 export const KNOWN_STATES = ['queued', 'running', 'succeeded', 'failed', 'cancelled', 'interrupted'];
 
-export const isTerminal = (state) => TERMINAL_STATES.has(String(state || '').toLowerCase());
+export const isTerminal = (state) => TERMINAL_STATES.has(state);
 
-function num(v) {
-  const n = typeof v === 'string' && v.trim() !== '' ? Number(v) : v;
-  return typeof n === 'number' && Number.isFinite(n) ? n : null;
-}
+const num = (v) => (typeof v === 'number' && Number.isFinite(v) ? v : null);
 
 /**
- * A job as the dashboard uses it. Accepts `progress` as a fraction or as an object
- * {fraction|value, message, eta_s}, times as ISO strings or unix seconds, and `id` as a number
- * or string.
+ * A job as the dashboard uses it, from a Job document (`GET /api/jobs/{id}`, the items of
+ * `GET /api/jobs`): `progress` {fraction, message, eta_s}, times in seconds since the epoch,
+ * the config in `spec.config`.
  */
 export function normalizeJob(raw) {
   const j = raw && typeof raw === 'object' ? raw : {};
-  let fraction = null;
-  let message = typeof j.message === 'string' ? j.message : '';
-  let eta = num(j.eta_s ?? j.eta_seconds ?? j.eta);
-  const p = j.progress;
-  if (p && typeof p === 'object') {
-    fraction = num(p.fraction ?? p.value ?? p.progress);
-    if (typeof p.message === 'string') message = p.message;
-    eta = eta ?? num(p.eta_s ?? p.eta);
-  } else {
-    fraction = num(p);
-  }
-  if (fraction === null) fraction = num(j.fraction);
+  const p = j.progress && typeof j.progress === 'object' ? j.progress : {};
+  let fraction = num(p.fraction);
   if (fraction !== null) fraction = Math.min(1, Math.max(0, fraction));
-  const state = String(j.state ?? j.status ?? 'unknown').toLowerCase();
+  const state = typeof j.state === 'string' ? j.state : 'unknown';
   return {
     id: j.id === undefined || j.id === null ? '' : String(j.id),
-    kind: String(j.kind ?? j.spec?.kind ?? ''),
-    name: String(j.name ?? j.spec?.name ?? ''),
+    kind: typeof j.kind === 'string' ? j.kind : '',
+    name: typeof j.name === 'string' ? j.name : '',
     state,
     fraction: state === 'succeeded' ? 1 : fraction,
-    message,
-    eta,
-    created: toDate(j.created_at ?? j.created ?? j.submitted_at),
-    started: toDate(j.started_at ?? j.started),
-    finished: toDate(j.finished_at ?? j.ended_at ?? j.finished),
-    error: typeof j.error === 'string' ? j.error : j.error?.detail ?? j.error?.message ?? '',
+    message: typeof p.message === 'string' ? p.message : '',
+    eta: num(p.eta_s),
+    created: toDate(j.created_at),
+    started: toDate(j.started_at),
+    finished: toDate(j.finished_at),
+    error: typeof j.error === 'string' ? j.error : '',
     cancelRequested: j.cancel_requested === true,
-    config: j.config ?? j.spec?.config ?? null,
+    config: j.spec?.config ?? null,
     raw: j,
   };
 }
 
-/** Jobs from `GET /api/jobs`: an array, or {jobs|items: [...], total}. */
+/** Jobs and their total from `GET /api/jobs` ({jobs: [...], total}). */
 export function normalizeJobList(doc) {
-  const list = Array.isArray(doc) ? doc : doc?.jobs ?? doc?.items ?? doc?.data ?? [];
-  const jobs = (Array.isArray(list) ? list : []).map(normalizeJob);
+  const jobs = (Array.isArray(doc?.jobs) ? doc.jobs : []).map(normalizeJob);
   const total = num(doc?.total) ?? jobs.length;
   return { jobs, total };
 }
@@ -78,34 +64,20 @@ export function estimateEta(job, now = Date.now()) {
   return (elapsed / job.fraction) * (1 - job.fraction);
 }
 
+/** One metric point ({step, name, value}, as in a metric row or a `metric` event), or null. */
+export function metricPoint(m) {
+  const step = num(m?.step);
+  const value = num(m?.value);
+  return typeof m?.name === 'string' && step !== null && value !== null ? { name: m.name, step, value } : null;
+}
+
 /**
- * Metric points from `GET /api/jobs/{id}/metrics`. Accepts {metrics: [{step,name,value}]},
- * a bare array of such points, {series: {name: [{step,value}] | [[step,value]]}}, or
- * {name: [...]} maps of the same.
+ * Metric points from a page of `GET /api/jobs/{id}/metrics` ({metrics: [{id, step, name,
+ * value, wall_time}], next_after_id}).
  * @returns {{step:number, name:string, value:number}[]}
  */
 export function normalizeMetrics(doc) {
-  const out = [];
-  const push = (name, step, value) => {
-    const s = num(step);
-    const v = typeof value === 'number' ? value : num(value);
-    if (typeof name === 'string' && s !== null && v !== null) out.push({ name, step: s, value: v });
-  };
-  const fromPoints = (arr, name) => {
-    for (const p of arr) {
-      if (Array.isArray(p)) push(name, p[0], p[1]);
-      else if (p && typeof p === 'object') push(p.name ?? name, p.step ?? p.x, p.value ?? p.y);
-    }
-  };
-  if (Array.isArray(doc)) fromPoints(doc, undefined);
-  else if (doc && typeof doc === 'object') {
-    if (Array.isArray(doc.metrics)) fromPoints(doc.metrics, undefined);
-    else {
-      const map = doc.series && typeof doc.series === 'object' ? doc.series : doc.metrics && typeof doc.metrics === 'object' ? doc.metrics : doc;
-      for (const [name, arr] of Object.entries(map)) if (Array.isArray(arr)) fromPoints(arr, name);
-    }
-  }
-  return out;
+  return (Array.isArray(doc?.metrics) ? doc.metrics : []).map(metricPoint).filter(Boolean);
 }
 
 /** Metric points from the `format=csv` body (`step,name,value,wall_time`). */
@@ -126,38 +98,32 @@ export function parseMetricsCsv(text) {
   return out;
 }
 
-/** Artifacts from `GET /api/jobs/{id}/artifacts`: an array or {artifacts|files: [...]};
- * entries {path, size} or plain path strings. */
+/** Artifacts ({path, size}) from `GET /api/jobs/{id}/artifacts` ({artifacts: [...]}). */
 export function normalizeArtifacts(doc) {
-  const list = Array.isArray(doc) ? doc : doc?.artifacts ?? doc?.files ?? doc?.items ?? [];
-  return (Array.isArray(list) ? list : [])
-    .map((a) => (typeof a === 'string' ? { path: a, size: null } : { path: String(a?.path ?? a?.name ?? ''), size: num(a?.size ?? a?.bytes) }))
-    .filter((a) => a.path !== '');
+  return (Array.isArray(doc?.artifacts) ? doc.artifacts : [])
+    .filter((a) => typeof a?.path === 'string' && a.path !== '')
+    .map((a) => ({ path: a.path, size: num(a.size) }));
 }
 
-/** Snapshot descriptors ({sid, kind, name, step}) from an event or a snapshot listing. */
+/** A snapshot descriptor ({sid, kind, name, step}) from a `snapshot` event or a listing, or null. */
 export function normalizeSnapshot(s) {
-  if (!s || typeof s !== 'object') return null;
-  const sid = s.sid ?? s.id;
-  if (sid === undefined || sid === null) return null;
-  return { sid: String(sid), kind: String(s.kind ?? ''), name: String(s.name ?? ''), step: num(s.step) ?? 0 };
+  if (!s || typeof s !== 'object' || s.sid === undefined || s.sid === null) return null;
+  return { sid: String(s.sid), kind: String(s.kind ?? ''), name: String(s.name ?? ''), step: num(s.step) ?? 0 };
 }
 
+/** Snapshots from `GET /api/jobs/{id}/snapshots` ({snapshots: [...]}, newest first). */
 export function normalizeSnapshotList(doc) {
-  const list = Array.isArray(doc) ? doc : doc?.snapshots ?? doc?.items ?? [];
-  return (Array.isArray(list) ? list : []).map(normalizeSnapshot).filter(Boolean);
+  return (Array.isArray(doc?.snapshots) ? doc.snapshots : []).map(normalizeSnapshot).filter(Boolean);
 }
 
-/** Presets from `GET /api/presets`: an array (or {presets: [...]}) of {name, spec} or
- * {name, kind, config} (a spec with a name). */
+/** Presets from `GET /api/presets` ({presets: [{name, file, spec} | {name, file, error}]}):
+ * the valid ones, each with its label (the preset's name) and spec. */
 export function normalizePresets(doc) {
-  const list = Array.isArray(doc) ? doc : doc?.presets ?? [];
   const out = [];
-  for (const p of Array.isArray(list) ? list : []) {
-    if (!p || typeof p !== 'object') continue;
-    const spec = p.spec && typeof p.spec === 'object' ? p.spec : p;
-    if (typeof spec.kind !== 'string') continue;
-    const label = String(p.name ?? p.file ?? p.path ?? spec.name ?? spec.kind).replace(/^.*\//, '').replace(/\.json$/, '');
+  for (const p of Array.isArray(doc?.presets) ? doc.presets : []) {
+    const spec = p?.spec;
+    if (!spec || typeof spec !== 'object' || typeof spec.kind !== 'string') continue;
+    const label = typeof p.name === 'string' && p.name ? p.name : spec.kind;
     out.push({ label, title: typeof spec.name === 'string' ? spec.name : '', spec: { kind: spec.kind, name: spec.name, config: spec.config ?? {} } });
   }
   return out;

@@ -11,6 +11,7 @@ import {
   RESUMABLE_STATES,
   estimateEta,
   isTerminal,
+  metricPoint,
   normalizeArtifacts,
   normalizeJob,
   normalizeJobList,
@@ -42,8 +43,8 @@ async function fetchMetrics(id) {
     for (const row of Array.isArray(doc?.metrics) ? doc.metrics : []) {
       if (Number.isSafeInteger(row?.id) && (lastId === null || row.id > lastId)) lastId = row.id;
     }
-    after = doc && typeof doc === 'object' && !Array.isArray(doc) ? doc.next_after_id ?? null : null;
-    if (after === null || after === undefined) break;
+    after = doc?.next_after_id ?? null;
+    if (after === null) break;
   }
   return { points, lastId };
 }
@@ -263,7 +264,7 @@ export function mountJob(root, jobId) {
     let keepDisabled = false;
     try {
       const r = await post(apiPath(what === 'cancel' ? 'cancelJob' : 'resumeJob', { id: jobId }));
-      if (r && typeof r === 'object' && (r.state || r.status)) {
+      if (typeof r?.state === 'string') {
         job = normalizeJob({ ...job?.raw, ...r });
         renderHeader();
       }
@@ -571,26 +572,22 @@ export function mountJob(root, jobId) {
     if (!alive) return;
     switch (type) {
       case 'metric': {
-        const pts = normalizeMetrics(Array.isArray(data) ? data : data?.metrics ? data : [data]);
-        addMetricPoints(pts, own);
+        const p = metricPoint(data);
+        if (p) addMetricPoints([p], own);
         scheduleCharts();
         break;
       }
       case 'progress':
         if (job && data && typeof data === 'object') {
-          const progress = {
-            fraction: data.fraction ?? data.progress ?? data.value ?? job.fraction,
-            message: data.message ?? job.message,
-            eta_s: data.eta_s ?? data.eta ?? null,
-          };
-          job = normalizeJob({ ...job.raw, progress, message: progress.message, eta_s: progress.eta_s });
+          const progress = { fraction: data.fraction ?? job.fraction, message: data.message ?? job.message, eta_s: data.eta_s ?? null };
+          job = normalizeJob({ ...job.raw, progress });
           renderHeader();
         }
         break;
       case 'state':
         if (data && typeof data === 'object') {
           const wasTerminal = job ? isTerminal(job.state) : false;
-          const state = data.state ?? data.status;
+          const { state } = data;
           // a job that runs again (resume) no longer shows the error of its last attempt
           const patch = data.job && typeof data.job === 'object' ? data.job
             : { state, error: data.error ?? (isTerminal(state) ? job?.raw.error : null) };

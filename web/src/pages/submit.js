@@ -158,7 +158,7 @@ export function mountSubmit(root, params) {
     submitBtn.disabled = true;
     try {
       const created = await post(apiPath('submitJob'), spec, { headers: { 'Idempotency-Key': key } });
-      const id = created?.id ?? created?.job?.id;
+      const id = created?.id;
       if (id === undefined || id === null) throw new ApiError(500, { title: 'The server did not return the new job\'s id' });
       key = idempotencyKey();
       location.hash = `#/jobs/${encodeURIComponent(String(id))}`;
@@ -181,7 +181,7 @@ export function mountSubmit(root, params) {
   (async () => {
     try {
       const doc = await get(apiPath('listKinds'));
-      kinds = (Array.isArray(doc) ? doc : doc?.kinds ?? []).filter((k) => k && typeof k.kind === 'string');
+      kinds = (Array.isArray(doc) ? doc : []).filter((k) => k && typeof k.kind === 'string');
     } catch (e) {
       return showBanner(`Cannot load the job kinds: ${e.message}`);
     }
@@ -190,7 +190,7 @@ export function mountSubmit(root, params) {
     try {
       presets = normalizePresets(await get(apiPath('listPresets'))).filter((p) => kindOf(p.spec.kind));
     } catch {
-      presets = []; // the server has no presets endpoint: the selector stays hidden
+      presets = []; // no presets to offer: the selector stays hidden
     }
     if (!alive) return;
     if (presets.length) {
