@@ -284,9 +284,14 @@ class Job {
     this.nextEventId = 1;
   }
 
-  toJSON() {
-    const eta = this.state === 'running' && this.progress > 0 && this.started_at
+  /** Seconds left, extrapolated (null when unknown). */
+  etaS() {
+    return this.state === 'running' && this.progress > 0 && this.started_at
       ? ((Date.now() - Date.parse(this.started_at)) / 1000) * (1 - this.progress) / this.progress : null;
+  }
+
+  toJSON() {
+    const eta = this.etaS();
     const secs = (iso) => (iso ? Date.parse(iso) / 1000 : null);
     // the shape of the real server's job document (server/store.cpp Job::to_json)
     return {
@@ -343,7 +348,7 @@ class Job {
     }
     this.progress = s / total;
     this.message = `step ${s}/${total} loss ${this.metrics[this.metrics.length - 2].value.toFixed(3)}`;
-    this.emit('progress', { fraction: this.progress, message: this.message });
+    this.emit('progress', { fraction: this.progress, message: this.message, eta_s: this.etaS() });
     if (s % 4 === 0 || s === total) {
       const n = Math.min(this.config.num_points ?? 1500, 20000);
       const groups = fakeClouds(n, (s / total) * Math.PI, seed);
@@ -370,7 +375,7 @@ class Job {
     this.step++;
     this.progress = this.step / total;
     this.message = `diagnosing ${this.config.objects.join(', ')}`;
-    this.emit('progress', { fraction: this.progress, message: this.message });
+    this.emit('progress', { fraction: this.progress, message: this.message, eta_s: this.etaS() });
     if (this.step < total) return;
     clearInterval(this.timer);
     this.timer = null;
