@@ -8,10 +8,12 @@ import { decodeCloud, cloudBounds, groupColors, GROUP_PALETTE, CloudFormatError 
 import { Series, SeriesSet, ema } from '../../web/src/lib/series.js';
 import {
   estimateEta, isTerminal, metricPoint, normalizeArtifacts, normalizeJob, normalizeJobList, normalizeMetrics, normalizePresets, normalizeSnapshot,
-  normalizeSnapshotList, parseMetricsCsv,
+  normalizeSnapshotList, parseMetricsCsv, fetchMetrics,
 } from '../../web/src/lib/jobs.js';
+import { summaryEntries, summaryText } from '../../web/src/ui/job_summary_panel.js';
+import { progressLabel } from '../../web/src/ui/job_header_panel.js';
 import { fieldKind, parseList, nearestField, splitPath, constraintHint, defaultsOf } from '../../web/src/lib/schema.js';
-import { formatBytes, formatDuration, formatNumber, toDate } from '../../web/src/lib/format.js';
+import { formatBytes, formatDuration, formatNumber, lastLines, toDate } from '../../web/src/lib/format.js';
 import {
   AXIS_PAIRS, COLORMAP_STOPS, colorAt, colormapGradient, compareRows, degreeTicks, diagnosticArtifacts, diagnosticMetrics,
   finiteRange, niceTicks, pairDiagnostics, parseIdList, readDiagnostic, sharedScales, sweepRange, unionRange,
@@ -147,6 +149,42 @@ test('normalizeArtifacts, normalizeSnapshotList and normalizePresets', () => {
   assert.equal(p[0].label, 'x_small');
   assert.equal(p[0].title, 'N');
   assert.deepEqual(p[0].spec, { kind: 'k', name: 'N', config: { a: 1 } });
+});
+
+test('fetchMetrics follows next_after_id and returns the last row id', async () => {
+  const pages = {
+    '/api/jobs/4/metrics': { job_id: 4, metrics: [{ id: 2, step: 1, name: 'loss', value: 1 }, { id: 3, step: 1, name: 'acc', value: 0.1 }], next_after_id: 3 },
+    '/api/jobs/4/metrics?after_id=3': { job_id: 4, metrics: [{ id: 7, step: 2, name: 'loss', value: 0.5 }], next_after_id: null },
+  };
+  const asked = [];
+  const read = async (p) => {
+    asked.push(p);
+    return pages[p];
+  };
+  const { points, lastId } = await fetchMetrics('4', read);
+  assert.deepEqual(asked, Object.keys(pages));
+  assert.deepEqual(points.map((p) => `${p.name}@${p.step}=${p.value}`), ['loss@1=1', 'acc@1=0.1', 'loss@2=0.5']);
+  assert.equal(lastId, 7);
+  assert.deepEqual(await fetchMetrics('5', async () => ({ job_id: 5, metrics: [], next_after_id: null })), { points: [], lastId: null });
+});
+
+test('job page helpers: log tail, summary values, progress label', () => {
+  assert.equal(lastLines('a\nb\nc\n', 2), 'b\nc\n');
+  assert.equal(lastLines('a\nb\n', 2), 'a\nb\n');
+  assert.equal(lastLines('', 2), '');
+  assert.deepEqual(summaryEntries({ a: 1 }), [['a', 1]]);
+  assert.deepEqual(summaryEntries([1, 2]), []);
+  assert.deepEqual(summaryEntries(null), []);
+  assert.equal(summaryText(0.5), formatNumber(0.5));
+  assert.equal(summaryText('peach'), 'peach');
+  assert.equal(summaryText(null), 'null');
+  assert.equal(summaryText([1, 2]), `[${formatNumber(1)}, ${formatNumber(2)}]`);
+  assert.equal(summaryText({ a: 'b' }), '{"a":"b"}');
+  assert.equal(summaryText({ rows: Array.from({ length: 30 }, (_, i) => ({ i })) }), null, 'big values are folded');
+  assert.equal(progressLabel({ fraction: 0.424 }, null), '42%');
+  assert.equal(progressLabel({ fraction: null }, 65), `ETA ${formatDuration(65)}`);
+  assert.equal(progressLabel({ fraction: 0.5 }, 65), `50% · ETA ${formatDuration(65)}`);
+  assert.equal(progressLabel({ fraction: null }, null), '');
 });
 
 test('schema helpers: kinds, lists, paths, hints, defaults', () => {

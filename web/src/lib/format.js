@@ -50,3 +50,9 @@ export function formatNumber(v) {
   if (a !== 0 && (a < 1e-3 || a >= 1e6)) return v.toExponential(3).replace(/\.?0+e/, 'e'); // 5e-4, 2.98e+7
   return String(Number(v.toPrecision(5)));
 }
+
+/** The last `n` lines of a text (a trailing newline does not count as a line). */
+export function lastLines(text, n) {
+  const lines = text.split('\n');
+  return lines.length > n + 1 ? lines.slice(-n - 1).join('\n') : text;
+}

@@ -2,6 +2,7 @@
 // api/openapi.yaml gives them (tests/browser/contract.test.mjs keeps the two in step). They
 // never throw on a missing optional field or a malformed value.
 
+import { apiPath } from '../api.js';
 import { toDate } from './format.js';
 
 /** Job states after which nothing more happens until a resume. */
@@ -78,6 +79,29 @@ export function metricPoint(m) {
  */
 export function normalizeMetrics(doc) {
   return (Array.isArray(doc?.metrics) ? doc.metrics : []).map(metricPoint).filter(Boolean);
+}
+
+const METRIC_PAGES_MAX = 50; // x the server's page (10,000 rows by default)
+
+/**
+ * Every metric point of a job, following the server's `next_after_id` paging cursor. `lastId`
+ * is the largest row id (metric rows are events; null when there are none): the event stream
+ * can start after it instead of replaying every metric. `read(path)` fetches one page (api.js get).
+ */
+export async function fetchMetrics(id, read) {
+  const points = [];
+  let lastId = null;
+  let after = null;
+  for (let page = 0; page < METRIC_PAGES_MAX; page++) {
+    const doc = await read(apiPath('getMetrics', { id }, { after_id: after }));
+    points.push(...normalizeMetrics(doc));
+    for (const row of Array.isArray(doc?.metrics) ? doc.metrics : []) {
+      if (Number.isSafeInteger(row?.id) && (lastId === null || row.id > lastId)) lastId = row.id;
+    }
+    after = doc?.next_after_id ?? null;
+    if (after === null) break;
+  }
+  return { points, lastId };
 }
 
 /** Metric points from the `format=csv` body (`step,name,value,wall_time`). */
