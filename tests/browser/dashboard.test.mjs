@@ -124,15 +124,22 @@ after(async () => {
   if (server) await server.close();
 });
 
-/** A fresh page that records uncaught page errors (a test fails on any). */
+/** A fresh page that records uncaught page errors (a test fails on any), the console's errors
+ * and every response ({status, url}). */
 async function newPage(t, base = server.url) {
   const context = await browser.newContext({ viewport: { width: 1280, height: 1100 }, baseURL: base });
   const page = await context.newPage();
   page.setDefaultTimeout(10000);
   const errors = [];
+  const consoleErrors = [];
+  const responses = [];
   page.on('pageerror', (e) => errors.push(e.message));
+  page.on('console', (m) => {
+    if (m.type() === 'error') consoleErrors.push(m.text());
+  });
+  page.on('response', (r) => responses.push({ status: r.status(), url: r.url() }));
   t.after(() => context.close());
-  return { page, errors };
+  return { page, errors, consoleErrors, responses };
 }
 
 async function submitAssetsSample(page, { name, numPoints }) {
@@ -564,6 +571,26 @@ test('a finished diagnostics job: the sweep as an interactive 3D surface, the ca
   assert.ok(Number(stats['Spearman ρ']) > 0.9, `Spearman ${stats['Spearman ρ']}`);
   assert.equal(stats.pairs, '32');
   t.diagnostic(`${REAL ? 'real' : 'mock'} server: surface X–Y ${(xy * 100).toFixed(1)}% / Y–Z ${(yz * 100).toFixed(1)}% colour-mapped; readout "${readout}"; calibration Pearson ${stats['Pearson r']}, R² ${stats['R²']}`);
+  assert.deepEqual(errors, []);
+});
+
+test('the page of a job without frames asks for no frame: no 404, no console error', { timeout: 60000 }, async (t) => {
+  const ids = await diagnosticJobs();
+  const id = ids.calibration;
+  const snaps = await (await apiFetch(`/api/jobs/${id}/snapshots`)).json();
+  const hasFrames = snaps.snapshots.some((s) => s.kind === 'frame');
+  const { page, errors, consoleErrors, responses } = await newPage(t);
+  await page.goto(`#/jobs/${id}`);
+  await page.waitForSelector('.job-state .badge.state-succeeded', { timeout: 10000 });
+  await page.waitForSelector(`${diagBlock('calibration')}[data-ready="true"]`, { timeout: 15000 });
+  await page.waitForFunction(() => (document.getElementById('job-log')?.textContent ?? '').trim().length > 0, null, { timeout: 10000 });
+  await page.waitForTimeout(500); // anything still in flight
+  const frameRequests = responses.filter((r) => new URL(r.url).pathname.includes('/frames/'));
+  if (!hasFrames) assert.deepEqual(frameRequests, [], 'no frame is asked for');
+  assert.deepEqual(responses.filter((r) => r.status >= 400), [], 'no request fails');
+  assert.deepEqual(consoleErrors, [], 'nothing is logged as an error');
+  assert.ok(await page.locator('#frame-image').isHidden(), 'no frame is shown');
+  t.diagnostic(`${REAL ? 'real' : 'mock'} server: ${responses.length} responses, ${hasFrames ? 'the job has frames' : 'no frame snapshot, no frame request'}`);
   assert.deepEqual(errors, []);
 });
 
