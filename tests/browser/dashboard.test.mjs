@@ -29,7 +29,7 @@ const { PNG } = require('pngjs');
 const BINARY = process.env.REORIENT_BINARY || '';
 const REAL = BINARY !== '';
 const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
-const VIEWER_BACKGROUND = [0xf3, 0xf4, 0xf6]; // web/src/ui/cloud_viewer.js
+const VIEWER_BACKGROUND = [0xf3, 0xf4, 0xf6]; // web/src/ui/viewer_base.js
 
 let server; // {url, close()}
 let browser;

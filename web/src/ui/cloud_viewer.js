@@ -1,54 +1,18 @@
 // three.js viewer of a decoded point cloud (lib/cloud.js): orbit controls, point size in
 // pixels, true colours or one colour per cloud (group). Renders on demand (after a change or a
-// camera move), not in a loop.
+// camera move), not in a loop (viewer_base.js).
 
-import {
-  BufferAttribute,
-  BufferGeometry,
-  Color,
-  LinearSRGBColorSpace,
-  PerspectiveCamera,
-  Points,
-  PointsMaterial,
-  Scene,
-  Vector3,
-  WebGLRenderer,
-} from 'three';
-import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import { BufferAttribute, BufferGeometry, Points, PointsMaterial, Vector3 } from 'three';
 import { cloudBounds, groupColors } from '../lib/cloud.js';
+import { ViewerBase } from './viewer_base.js';
 
-export const VIEWER_BACKGROUND = [0xf3, 0xf4, 0xf6];
+export { webglAvailable } from './viewer_base.js';
 
-/**
- * The WebGL renderer of the 3D views (point clouds, sweep surfaces), its canvas appended to
- * `container`. Colours are display (sRGB) values drawn as they are, with no colour-management
- * conversion (which would wash them out); the background likewise.
- */
-export function createViewerRenderer(container, ariaLabel) {
-  const renderer = new WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
-  renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
-  renderer.outputColorSpace = LinearSRGBColorSpace;
-  const [r, g, b] = VIEWER_BACKGROUND.map((c) => c / 255);
-  renderer.setClearColor(new Color().setRGB(r, g, b, LinearSRGBColorSpace), 1);
-  renderer.domElement.setAttribute('role', 'img');
-  renderer.domElement.setAttribute('aria-label', ariaLabel);
-  container.append(renderer.domElement);
-  return renderer;
-}
-
-export class CloudViewer {
+export class CloudViewer extends ViewerBase {
   /** @param {HTMLElement} container sized by CSS; the canvas fills it */
   constructor(container) {
-    this.container = container;
-    this.renderer = createViewerRenderer(container, 'point cloud view (drag to rotate, scroll to zoom)');
-    this.canvas = this.renderer.domElement;
-
-    this.scene = new Scene();
-    this.camera = new PerspectiveCamera(45, 1, 0.001, 1000);
-    this.camera.up.set(0, 0, 1); // clouds are z-up
+    super(container, { ariaLabel: 'point cloud view (drag to rotate, scroll to zoom)', fov: 45, near: 0.001, far: 1000 });
     this.camera.position.set(1, -1.4, 0.9);
-    this.controls = new OrbitControls(this.camera, this.canvas);
-    this.controls.addEventListener('change', () => this.render());
 
     this.material = new PointsMaterial({ size: 3, sizeAttenuation: false, vertexColors: true });
     this.geometry = null;
@@ -56,10 +20,6 @@ export class CloudViewer {
     this.cloud = null;
     this.colorMode = 'true';
     this.fitted = false;
-    this.frame = 0;
-
-    this.resizeObserver = new ResizeObserver(() => this.resize());
-    this.resizeObserver.observe(container);
     this.resize();
   }
 
@@ -115,41 +75,9 @@ export class CloudViewer {
     this.render();
   }
 
-  resize() {
-    const w = Math.max(1, this.container.clientWidth);
-    const hgt = Math.max(1, this.container.clientHeight);
-    this.renderer.setSize(w, hgt, true);
-    this.camera.aspect = w / hgt;
-    this.camera.updateProjectionMatrix();
-    this.render();
-  }
-
-  render() {
-    if (this.frame) return;
-    this.frame = requestAnimationFrame(() => {
-      this.frame = 0;
-      this.renderer.render(this.scene, this.camera);
-    });
-  }
-
   dispose() {
-    cancelAnimationFrame(this.frame);
-    this.resizeObserver.disconnect();
-    this.controls.dispose();
     if (this.geometry) this.geometry.dispose();
     this.material.dispose();
-    this.renderer.dispose();
-    this.renderer.forceContextLoss();
-    this.canvas.remove();
-  }
-}
-
-/** True when the browser can create a WebGL context. */
-export function webglAvailable() {
-  try {
-    const c = document.createElement('canvas');
-    return Boolean(c.getContext('webgl2') || c.getContext('webgl'));
-  } catch {
-    return false;
+    super.dispose();
   }
 }

@@ -10,7 +10,7 @@
 import { pairLabel, sweepRange } from '../lib/diagnostics.js';
 import { formatNumber } from '../lib/format.js';
 import { ColorBar } from './color_bar.js';
-import { webglAvailable } from './cloud_viewer.js';
+import { webglAvailable } from './viewer_base.js';
 import { h } from './dom.js';
 import { SurfaceViewer } from './surface_viewer.js';
 

@@ -3,7 +3,7 @@
 // high), with its grid lines, a floor grid, degree ticks on both angle axes, distance ticks on a
 // vertical axis (HTML labels through CSS2DRenderer), orbit controls and a hover read-out.
 // Heights and colours use the range given (`setRange`), so two viewers with one range are
-// comparable. Renders on demand, not in a loop.
+// comparable. Renders on demand, not in a loop (viewer_base.js).
 
 import {
   BufferAttribute,
@@ -14,41 +14,28 @@ import {
   LineSegments,
   Mesh,
   MeshBasicMaterial,
-  PerspectiveCamera,
   Raycaster,
-  Scene,
   SphereGeometry,
   Vector2,
   Vector3,
 } from 'three';
-import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { CSS2DObject, CSS2DRenderer } from 'three/examples/jsm/renderers/CSS2DRenderer.js';
 import { colorAt, degreeTicks, niceTicks } from '../lib/diagnostics.js';
 import { formatNumber } from '../lib/format.js';
-import { createViewerRenderer } from './cloud_viewer.js';
+import { ViewerBase } from './viewer_base.js';
 
 /** Height of the highest value (the angle axes span -1..1). */
 const HEIGHT = 1.1;
 const HOME = { position: [2.5, -3.0, 2.3], target: [0, 0, HEIGHT * 0.42] };
 
-export class SurfaceViewer {
+export class SurfaceViewer extends ViewerBase {
   /** @param {HTMLElement} container sized by CSS, position: relative; canvas and labels fill it */
   constructor(container) {
-    this.container = container;
-    this.renderer = createViewerRenderer(container, 'rotation sweep surface (drag to rotate, scroll to zoom)');
-    this.canvas = this.renderer.domElement;
+    super(container, { ariaLabel: 'rotation sweep surface (drag to rotate, scroll to zoom)', fov: 40, near: 0.01, far: 100 });
     this.labels = new CSS2DRenderer();
     this.labels.domElement.className = 'surface-labels';
     container.append(this.labels.domElement);
 
-    this.scene = new Scene();
-    this.camera = new PerspectiveCamera(40, 1, 0.01, 100);
-    this.camera.up.set(0, 0, 1);
-    this.controls = new OrbitControls(this.camera, this.canvas);
-    this.controls.addEventListener('change', () => {
-      this.render();
-      if (!this.applyingView) for (const f of this.viewListeners) f(this.getView());
-    });
     this.viewListeners = new Set();
     this.applyingView = false;
 
@@ -63,14 +50,11 @@ export class SurfaceViewer {
     this.range = { lo: 0, hi: 1 };
     this.hoverListeners = new Set();
     this.raycaster = new Raycaster();
-    this.frame = 0;
 
     this.onPointerMove = (e) => this.hover(e);
     this.onPointerLeave = () => this.hover(null);
     this.canvas.addEventListener('pointermove', this.onPointerMove);
     this.canvas.addEventListener('pointerleave', this.onPointerLeave);
-    this.resizeObserver = new ResizeObserver(() => this.resize());
-    this.resizeObserver.observe(container);
     this.setView(HOME);
     this.resize();
   }
@@ -260,40 +244,30 @@ export class SurfaceViewer {
 
   // ---- drawing -------------------------------------------------------------------------------
 
-  resize() {
-    const w = Math.max(1, this.container.clientWidth);
-    const hgt = Math.max(1, this.container.clientHeight);
-    this.renderer.setSize(w, hgt, true);
-    this.labels.setSize(w, hgt);
-    this.camera.aspect = w / hgt;
-    this.camera.updateProjectionMatrix();
+  onViewChanged() {
     this.render();
+    if (!this.applyingView) for (const f of this.viewListeners) f(this.getView());
   }
 
-  render() {
-    if (this.frame) return;
-    this.frame = requestAnimationFrame(() => {
-      this.frame = 0;
-      this.renderer.render(this.scene, this.camera);
-      this.labels.render(this.scene, this.camera);
-    });
+  onResize(w, hgt) {
+    this.labels.setSize(w, hgt);
+  }
+
+  draw() {
+    this.renderer.render(this.scene, this.camera);
+    this.labels.render(this.scene, this.camera);
   }
 
   dispose() {
-    cancelAnimationFrame(this.frame);
-    this.resizeObserver.disconnect();
     this.canvas.removeEventListener('pointermove', this.onPointerMove);
     this.canvas.removeEventListener('pointerleave', this.onPointerLeave);
-    this.controls.dispose();
     this.clear();
     this.marker.geometry.dispose();
     this.marker.material.dispose();
     this.surfaceMaterial.dispose();
     this.gridMaterial.dispose();
     this.frameMaterial.dispose();
-    this.renderer.dispose();
-    this.renderer.forceContextLoss();
-    this.canvas.remove();
+    super.dispose();
     this.labels.domElement.remove();
   }
 }
