@@ -284,9 +284,14 @@ class Job {
     this.nextEventId = 1;
   }
 
-  toJSON() {
-    const eta = this.state === 'running' && this.progress > 0 && this.started_at
+  /** Seconds left, extrapolated (null when unknown). */
+  etaS() {
+    return this.state === 'running' && this.progress > 0 && this.started_at
       ? ((Date.now() - Date.parse(this.started_at)) / 1000) * (1 - this.progress) / this.progress : null;
+  }
+
+  toJSON() {
+    const eta = this.etaS();
     const secs = (iso) => (iso ? Date.parse(iso) / 1000 : null);
     // the shape of the real server's job document (server/store.cpp Job::to_json)
     return {
@@ -299,7 +304,8 @@ class Job {
   }
 
   emit(type, data) {
-    const ev = { id: this.nextEventId++, type, data };
+    // like the real server (server/sse.cpp), every event but a metric carries its time
+    const ev = { id: this.nextEventId++, type, data: type === 'metric' ? data : { ...data, time: Date.now() / 1000 } };
     this.events.push(ev);
     for (const l of this.listeners) l(ev);
   }
@@ -308,7 +314,7 @@ class Job {
     this.state = state;
     Object.assign(this, extra);
     if (TERMINAL.has(state)) this.finished_at = new Date().toISOString();
-    this.emit('state', { state, message: this.message, error: this.error });
+    this.emit('state', { state, ...(this.error ? { error: this.error } : {}) });
     if (TERMINAL.has(state)) for (const l of this.listeners) l(null);
   }
 
@@ -342,7 +348,7 @@ class Job {
     }
     this.progress = s / total;
     this.message = `step ${s}/${total} loss ${this.metrics[this.metrics.length - 2].value.toFixed(3)}`;
-    this.emit('progress', { fraction: this.progress, message: this.message });
+    this.emit('progress', { fraction: this.progress, message: this.message, eta_s: this.etaS() });
     if (s % 4 === 0 || s === total) {
       const n = Math.min(this.config.num_points ?? 1500, 20000);
       const groups = fakeClouds(n, (s / total) * Math.PI, seed);
@@ -369,7 +375,7 @@ class Job {
     this.step++;
     this.progress = this.step / total;
     this.message = `diagnosing ${this.config.objects.join(', ')}`;
-    this.emit('progress', { fraction: this.progress, message: this.message });
+    this.emit('progress', { fraction: this.progress, message: this.message, eta_s: this.etaS() });
     if (this.step < total) return;
     clearInterval(this.timer);
     this.timer = null;
@@ -383,9 +389,9 @@ class Job {
   }
 
   snapshot(kind, name, step, bytes, mime) {
-    const sid = String(Job.nextSnapshotId++); // numeric, unique across jobs, like store row ids
-    const meta = { sid, kind, name, step };
-    this.snapshots.set(sid, { meta, bytes, mime });
+    const sid = Job.nextSnapshotId++; // unique across jobs, like store row ids
+    const meta = { sid, kind, name, step, mime, size: bytes.length };
+    this.snapshots.set(String(sid), { meta, bytes, mime });
     this.emit('snapshot', meta);
   }
 
@@ -545,7 +551,7 @@ export function startMockServer({ port = 0, host = '127.0.0.1', webDir = path.jo
     if (p === '/api/health') return json(res, 200, { status: 'ok' });
     if (p === '/api/version') return json(res, 200, { name: 'reorient', version: '0.0.0-mock' });
     if (p === '/api/kinds') return json(res, 200, KINDS.map((k) => ({ kind: k.kind, description: k.description, schema: k.schema, defaults: defaultsOf(k.schema) })));
-    if (p === '/api/presets') return json(res, 200, presets);
+    if (p === '/api/presets') return json(res, 200, { presets });
     if (p === '/api/jobs' && req.method === 'POST') {
       const key = req.headers['idempotency-key'];
       if (key && idempotency.has(key)) {
@@ -581,7 +587,7 @@ export function startMockServer({ port = 0, host = '127.0.0.1', webDir = path.jo
       const total = list.length;
       const offset = Number(url.searchParams.get('offset') ?? 0) || 0;
       const limit = Number(url.searchParams.get('limit') ?? 100) || 100;
-      return json(res, 200, { jobs: list.slice(offset, offset + limit).map((j) => j.toJSON()), total });
+      return json(res, 200, { jobs: list.slice(offset, offset + limit).map((j) => j.toJSON()), total, limit, offset });
     }
     if (!m) return problem(res, 404, 'Not Found', `${req.method} ${p}`);
     const job = jobs.get(decodeURIComponent(m[1]));
@@ -631,9 +637,9 @@ export function startMockServer({ port = 0, host = '127.0.0.1', webDir = path.jo
     if (sub === 'snapshots') {
       const kind = url.searchParams.get('kind');
       const list = [...job.snapshots.values()].map((s) => s.meta).filter((s) => !kind || s.kind === kind).reverse();
-      return json(res, 200, { snapshots: list.slice(0, Number(url.searchParams.get('limit') ?? 100) || 100) });
+      return json(res, 200, { job_id: Number(job.id), snapshots: list.slice(0, Number(url.searchParams.get('limit') ?? 100) || 100) });
     }
-    if (sub === 'artifacts') return json(res, 200, { artifacts: [...job.artifacts].map(([ap, b]) => ({ path: ap, size: b.length })) });
+    if (sub === 'artifacts') return json(res, 200, { job_id: Number(job.id), artifacts: [...job.artifacts].map(([ap, b]) => ({ path: ap, size: b.length })) });
     if (sub.startsWith('artifacts/')) {
       const ap = decodeURIComponent(sub.slice('artifacts/'.length));
       const b = job.artifacts.get(ap);
