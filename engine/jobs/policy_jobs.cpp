@@ -11,8 +11,11 @@
 
 #include "engine/core/error.h"
 #include "engine/core/fs.h"
+#include "engine/core/timer.h"
 #include "engine/jobs/registry.h"
 #include "engine/jobs/sim_vec_env.h"
+#include "engine/eval/policy_eval.h"
+#include "engine/learn/policy_checkpoint.h"
 #include "engine/learn/ppo_runner.h"
 #include "engine/nn/threads.h"
 
@@ -52,49 +55,10 @@ void add_preset_kind(JobRegistry* r, const std::string& name, const std::string&
   r->add_kind(std::move(k));
 }
 
-/// The protocol's outcome of each trial: a success (its first reorientation), a drop, a
-/// time-out, or a numerical fault of the simulator.
-struct TrialOutcomes {
-  int trials = 0, successes = 0, drops = 0, timeouts = 0, faults = 0;
-  double steps = 0;        ///< summed over the successful trials
-  double timeout_rot = 0;  ///< d_R at the end, summed over the timed-out trials
-
-  double success_rate() const { return trials > 0 ? double(successes) / trials : 0.0; }
-  json avg_steps() const { return successes > 0 ? json(steps / successes) : json(); }
-  json timeout_mean_rot_dist() const { return timeouts > 0 ? json(timeout_rot / timeouts) : json(); }
-};
-
-TrialOutcomes count_outcomes(const std::vector<json>& episodes) {
-  TrialOutcomes o;
-  o.trials = static_cast<int>(episodes.size());
-  for (const auto& e : episodes) {
-    if (e.value("fault", false)) {
-      ++o.faults;
-    } else if (e.value("successes", 0) > 0) {
-      ++o.successes;
-      o.steps += e.value("length", 0);
-    } else if (e.value("dropped", false)) {
-      ++o.drops;
-    } else {
-      ++o.timeouts;
-      o.timeout_rot += e.value("rot_dist", 0.0);
-    }
-  }
-  return o;
-}
-
-/// The protocol's environments: one per trial, each ended at its first reorientation.
-EnvPoolConfig trial_env(EnvPoolConfig env, const std::string& object, int trials) {
-  env.task.object = object;
-  env.task.max_consecutive_success = 1;
-  env.num_envs = trials;
-  return env;
-}
-
 }  // namespace
 
 void PolicyTrainJobConfig::validate(const std::string& path) const {
-  if (method == "teacher" && env.actor_layout != "teacher")
+  if (method == PolicyMethod::kTeacher && env.actor_layout != "teacher")
     throw ConfigError(path + ".env.actor_layout",
                       "method 'teacher' reads the 'teacher' layout, got '" + env.actor_layout +
                           "'");
@@ -106,60 +70,36 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
   learn::IdentityActorInput input(env.spec(), "teacher");
   learn::PpoRunner runner(env, input, cfg.ppo, "config.ppo");
   const auto spec = env.spec();
-  ctx.log("policy.train: method " + cfg.method + ", actor " + spec.actor_layout + " (" +
+  ctx.log("policy.train: method " + std::string(enum_name(cfg.method)) + ", actor " + spec.actor_layout + " (" +
           std::to_string(spec.actor_dim) + "), critic " + spec.critic_layout + " (" +
           std::to_string(spec.critic_dim) + "), " + std::to_string(spec.num_envs) + " envs x " +
           std::to_string(cfg.ppo.runner.num_steps_per_env) + " steps per iteration");
-  // The best evaluation so far. A resumed run keeps the best of the run it continues (copied
-  // here when it continues into another directory).
-  namespace fs = std::filesystem;
-  const auto best_json = ctx.artifacts_dir() / "policy_best.json";
-  const auto best_pt = ctx.artifacts_dir() / "policy_best.pt";
-  json best;
-  if (const auto from = ctx.resume_from()) {
-    const auto prev = from->parent_path();
-    if (fs::exists(prev / "policy_best.json") && fs::exists(prev / "policy_best.pt")) {
-      if (!fs::exists(best_json) || !fs::equivalent(prev / "policy_best.json", best_json)) {
-        fs::copy_file(prev / "policy_best.pt", best_pt, fs::copy_options::overwrite_existing);
-        fs::copy_file(prev / "policy_best.json", best_json, fs::copy_options::overwrite_existing);
-      }
-      best = json::parse(read_file(best_json));
-    }
-  }
+  eval::BestCheckpoint best(ctx);
   double eval_s = 0;
   auto evaluate = [&](int iteration) {
-    const auto t0 = std::chrono::steady_clock::now();
-    EnvPoolConfig env_cfg = trial_env(cfg.env, cfg.env.task.object, cfg.eval.trials);
+    const Stopwatch sw;
+    EnvPoolConfig env_cfg = eval::protocol_env(cfg.env, cfg.env.task.object, cfg.eval.trials);
     env_cfg.seed = cfg.eval.seed;
     SimVecEnv eval_env(env_cfg, "config.eval");
     learn::IdentityActorInput eval_input(eval_env.spec(), "teacher");
-    const TrialOutcomes o = count_outcomes(learn::run_eval_episodes(
-        runner.model(), eval_input, eval_env, env_cfg.task.episode_length + 1));
-    ctx.metric(iteration, "eval_success_rate", o.success_rate());
-    ctx.metric(iteration, "eval_drops", o.drops);
-    ctx.metric(iteration, "eval_timeouts", o.timeouts);
-    if (o.successes > 0) ctx.metric(iteration, "eval_avg_steps", o.avg_steps().get<double>());
-    const bool better = best.is_null() || o.successes > best.value("successes", -1);
+    eval::EpisodeTally t;
+    t.add(eval::run_episodes(runner.model(), eval_input, eval_env,
+                             env_cfg.task.episode_length + 1));
+    eval::report_validation(ctx, iteration, t);
+    const bool better = best.improves(t);
     if (better) {
-      runner.save(best_pt);
-      ctx.artifact("policy_best.pt");
-      best = {{"iteration", iteration},       {"trials", o.trials},
-              {"successes", o.successes},     {"success_rate", o.success_rate()},
-              {"drops", o.drops},             {"timeouts", o.timeouts},
-              {"faults", o.faults},           {"avg_steps_to_reorient", o.avg_steps()},
-              {"seed", cfg.eval.seed}};
-      write_file_atomic(best_json, best.dump(2));
-      ctx.artifact("policy_best.json");
+      runner.save(best.checkpoint_path());
+      best.record(iteration, t, cfg.eval.seed);
     }
-    eval_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    eval_s += sw.seconds();
     ctx.log("evaluation at iteration " + std::to_string(iteration) + ": " +
-            std::to_string(o.successes) + "/" + std::to_string(o.trials) + " reoriented, " +
-            std::to_string(o.drops) + " drops, " + std::to_string(o.timeouts) + " time-outs" +
+            std::to_string(t.reoriented) + "/" + std::to_string(t.episodes) + " reoriented, " +
+            std::to_string(t.drops) + " drops, " + std::to_string(t.timeouts) + " time-outs" +
             (better ? " (best so far: policy_best.pt)" : ""));
   };
   double steps_per_s = 0;
   int n = 0;
-  const auto t0 = std::chrono::steady_clock::now();
+  const Stopwatch train_sw;
   const bool done = runner.train(ctx, "policy.pt", [&](const learn::IterationStats& s) {
     steps_per_s += s.env_steps_per_s;
     ++n;
@@ -170,13 +110,12 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
   });
   json summary = {{"iterations", runner.iteration()},
                   {"completed", done},
-                  {"train_seconds", std::chrono::duration<double>(
-                                        std::chrono::steady_clock::now() - t0).count()},
+                  {"train_seconds", train_sw.seconds()},
                   {"eval_seconds", eval_s},
                   {"mean_env_steps_per_s", n > 0 ? steps_per_s / n : 0.0},
                   {"faults", env.pool().faults()},
                   {"checkpoint", "policy.pt"}};
-  if (!best.is_null()) summary["best"] = best;
+  if (!best.best().is_null()) summary["best"] = best.best();
   ctx.summary(summary);
 }
 
@@ -190,7 +129,7 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
   for (std::size_t oi = 0; oi < cfg.objects.size(); ++oi) {
     const std::string& object = cfg.objects[oi];
     ctx.progress(static_cast<double>(oi) / cfg.objects.size(), "evaluating " + object);
-    const EnvPoolConfig env_cfg = trial_env(cfg.env, object, cfg.trials);
+    const EnvPoolConfig env_cfg = eval::protocol_env(cfg.env, object, cfg.trials);
     SimVecEnv env(env_cfg, "config.env");
     const auto spec = env.spec();
     if (spec.actor_dim != meta.value("actor_dim", -1) ||
@@ -224,26 +163,20 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
       }
     };
     std::optional<torch::Generator> sample;
-    if (cfg.actions == "stochastic")
+    if (cfg.actions == EvalActions::kStochastic)
       sample = at::make_generator<at::CPUGeneratorImpl>(env_cfg.seed * 7919ULL + oi + 1);
-    const auto episodes = learn::run_eval_episodes(
-        model, input, env, env_cfg.task.episode_length + 1, on_step, sample);
+    const auto episodes = eval::run_episodes(model, input, env, env_cfg.task.episode_length + 1,
+                                             on_step, sample);
     for (int k = 0; k < video_trials; ++k) {
       if (written[k] == 0) continue;
       char rel[160];
       std::snprintf(rel, sizeof rel, "frames/%s/trial_%02d", object.c_str(), k);
       ctx.artifact(rel);
     }
-    const TrialOutcomes o = count_outcomes(episodes);
-    json r = {{"object", object},
-              {"trials", o.trials},
-              {"successes", o.successes},
-              {"avg_steps_to_reorient", o.avg_steps()},
-              {"drops", o.drops},
-              {"timeouts", o.timeouts},
-              {"faults", o.faults},
-              {"success_rate", o.success_rate()},
-              {"timeout_mean_rot_dist", o.timeout_mean_rot_dist()}};
+    eval::EpisodeTally o;
+    o.add(episodes);
+    json r = {{"object", object}};
+    r.update(o.protocol_json());
     if (!written.empty()) {
       json v = json::array();
       for (int k = 0; k < video_trials; ++k) {
@@ -251,22 +184,25 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
         char rel[160];
         std::snprintf(rel, sizeof rel, "frames/%s/trial_%02d", object.c_str(), k);
         v.push_back({{"trial", k}, {"dir", rel}, {"frames", written[k]},
-                     {"outcome", episodes.size() == std::size_t(spec.num_envs) ? episodes[k] : json()}});
+                     {"outcome", episodes.size() == std::size_t(spec.num_envs)
+                                     ? to_json(episodes[k])
+                                     : json()}});
       }
       r["videos"] = v;
     }
     results.push_back(r);
-    csv << object << ',' << o.trials << ',' << o.successes << ','
-        << (o.successes ? o.avg_steps().dump() : "") << ',' << o.drops << ',' << o.timeouts
+    csv << object << ',' << o.episodes << ',' << o.reoriented << ','
+        << (o.reoriented ? o.avg_steps().dump() : "") << ',' << o.drops << ',' << o.timeouts
         << ',' << o.faults << '\n';
-    ctx.metric(static_cast<std::int64_t>(oi), "successes_" + object, o.successes);
-    ctx.log(object + ": " + std::to_string(o.successes) + "/" + std::to_string(o.trials) +
+    ctx.metric(static_cast<std::int64_t>(oi), eval::metric::successes_of(object),
+               static_cast<double>(o.reoriented));
+    ctx.log(object + ": " + std::to_string(o.reoriented) + "/" + std::to_string(o.episodes) +
             " reoriented, " + std::to_string(o.drops) + " drops, " + std::to_string(o.timeouts) +
             " time-outs");
   }
   const json report = {{"checkpoint", cfg.checkpoint},
                        {"protocol", {{"trials_per_object", cfg.trials},
-                                     {"actions", cfg.actions == "stochastic"
+                                     {"actions", cfg.actions == EvalActions::kStochastic
                                                      ? "stochastic (sampled from the policy)"
                                                      : "deterministic (policy mean)"},
                                      {"episode_length", cfg.env.task.episode_length},
@@ -284,29 +220,25 @@ void run_ppo_classic(const PpoClassicJobConfig& cfg, RunContext& ctx) {
   learn::PointReachEnv env(cfg.env);
   learn::IdentityActorInput input(env.spec());
   learn::PpoRunner runner(env, input, cfg.ppo, "config.ppo");
-  const auto t0 = std::chrono::steady_clock::now();
+  const Stopwatch sw;
   const bool done = runner.train(ctx, "policy.pt");
-  const double train_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double train_s = sw.seconds();
   learn::PointReachConfig eval_cfg = cfg.env;
   eval_cfg.num_envs = cfg.eval_envs;
   eval_cfg.seed = cfg.env.seed + 1000003;  // episodes the policy did not train on
   learn::PointReachEnv eval_env(eval_cfg);
   learn::IdentityActorInput eval_input(eval_env.spec());
   const auto episodes =
-      learn::run_eval_episodes(runner.model(), eval_input, eval_env, cfg.env.episode_steps);
-  double ret = 0, success = 0;
-  for (const auto& e : episodes) {
-    ret += e["return"].get<double>();
-    success += e["success"].get<bool>();
-  }
+      eval::run_episodes(runner.model(), eval_input, eval_env, cfg.env.episode_steps);
+  eval::EpisodeTally t;
+  t.add(episodes);
   const double n = std::max<std::size_t>(1, episodes.size());
   ctx.summary({{"iterations", runner.iteration()},
                {"completed", done},
                {"train_seconds", train_s},
                {"eval_episodes", episodes.size()},
-               {"eval_mean_return", ret / n},
-               {"eval_success_rate", success / n}});
+               {"eval_mean_return", t.ret / n},
+               {"eval_success_rate", double(t.reoriented) / n}});
 }
 
 void register_policy_kinds(JobRegistry* r) {

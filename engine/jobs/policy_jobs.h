@@ -7,7 +7,7 @@
 //   policy.eval   the paper's protocol (Table 2): `trials` independent trials per object, each one
 //                 episode from reset with one random goal, deterministic actions, ended at the
 //                 first success; successes, average steps to reorient, drops, time-outs.
-//                 Frames (engine/jobs/sim_frames.h): every `frame_every` steps a view of trial
+//                 Frames (engine/scene/sim_viewer.h): every `frame_every` steps a view of trial
 //                 0 as the kFrame snapshot "eval_<object>", and the first `video_trials` trials
 //                 of each object as PNG sequences artifacts/frames/<object>/trial_<k>/
 //                 frame_<step>.png (every `video_every` policy steps, at most `video_max_frames`
@@ -24,7 +24,7 @@
 
 #include "engine/core/config.h"
 #include "engine/core/run_context.h"
-#include "engine/jobs/sim_frames.h"
+#include "engine/scene/sim_viewer.h"
 #include "engine/learn/classic_control.h"
 #include "engine/learn/ppo_config.h"
 #include "engine/sim/env_pool.h"
@@ -50,8 +50,18 @@ struct PolicyTrainEvalConfig {
   }
 };
 
+/// What the actor of a policy reads. "teacher": the privileged 154-dim teacher layout.
+enum class PolicyMethod { kTeacher };
+REORIENT_ENUM_NAMES(PolicyMethod, {PolicyMethod::kTeacher, "teacher"})
+
+/// The protocol's actions: the policy mean (the paper's), or samples of its Gaussian (a
+/// diagnostic: how much of a policy's success comes from its noise).
+enum class EvalActions { kDeterministic, kStochastic };
+REORIENT_ENUM_NAMES(EvalActions, {EvalActions::kDeterministic, "deterministic"},
+                    {EvalActions::kStochastic, "stochastic"})
+
 struct PolicyTrainJobConfig {
-  std::string method = "teacher";
+  PolicyMethod method = PolicyMethod::kTeacher;
   std::string preset = "small";
   EnvPoolConfig env;
   learn::PpoConfig ppo = learn::ppo_preset("small");
@@ -60,7 +70,7 @@ struct PolicyTrainJobConfig {
 
   template <class V>
   void visit(V& v) {
-    v("method", method, "what the actor reads", Rule().one_of({"teacher"}));
+    v("method", method, "what the actor reads");
     v("preset", preset, "PPO preset supplying the defaults of `ppo`",
       Rule().one_of({"small", "paper"}));
     v("env", env, "the vectorised reorientation environments");
@@ -77,9 +87,8 @@ struct PolicyEvalJobConfig {
   int trials = 100;      ///< per object (one env per trial)
   EnvPoolConfig env;     ///< task, layout, seed; env.object / num_envs are set per object
   int torch_threads = 1;
-  /// "deterministic": the policy mean (the paper's protocol); "stochastic": sampled from the
-  /// policy's Gaussian (seeded from env.seed), to see how much success comes from the noise.
-  std::string actions = "deterministic";
+  /// Stochastic actions are seeded from env.seed.
+  EvalActions actions = EvalActions::kDeterministic;
   int frame_every = 30;       ///< policy steps between snapshots of trial 0 (0 = none)
   int video_trials = 2;       ///< trials per object written as PNG sequences (0 = none)
   int video_every = 4;        ///< policy steps between PNG frames (4: 15 fps of the 60 Hz task)
@@ -95,8 +104,7 @@ struct PolicyEvalJobConfig {
     v("env", env, "environment settings (object and num_envs are set per object)");
     v("torch_threads", torch_threads, "libtorch threads", Rule().ge(1).le(256));
     v("actions", actions,
-      "deterministic (policy mean, the paper's protocol) or stochastic (sampled, a diagnostic)",
-      Rule().one_of({"deterministic", "stochastic"}));
+      "deterministic (policy mean, the paper's protocol) or stochastic (sampled, a diagnostic)");
     v("frame_every", frame_every, "policy steps between snapshots of trial 0 (0 = off)",
       Rule().ge(0));
     v("video_trials", video_trials, "first trials per object saved as PNG sequences (0 = off)",

@@ -1,35 +1,27 @@
 #include "engine/jobs/sim_jobs.h"
 
-#include <chrono>
 #include <cmath>
 #include <memory>
 
+#include "engine/core/numbers.h"
 #include "engine/core/rng.h"
+#include "engine/core/timer.h"
+#include "engine/eval/policy_eval.h"
 #include "engine/jobs/registry.h"
 #include "engine/sim/env_pool.h"
 
 namespace reorient {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
-// Episode figures accumulated over a batch or over the whole run.
+// Step rewards and the episodes that ended, over a batch of steps or the whole run.
 struct Tally {
   double reward = 0;
   long env_steps = 0;
-  long episodes = 0, drops = 0, faults = 0, length = 0, successes = 0;
-  double ret = 0;
+  eval::EpisodeTally episodes;
   void add(const PoolStep& s) {
     reward += s.reward.sum().item<double>();
     env_steps += s.reward.size(0);
-    for (const auto& e : s.finished) {
-      ++episodes;
-      drops += e.dropped;
-      faults += e.fault;
-      length += e.length;
-      successes += e.successes;
-      ret += e.ret;
-    }
+    episodes.add(s.finished);
   }
 };
 
@@ -41,9 +33,9 @@ class ActionSource {
   torch::Tensor next(long step) {
     torch::Tensor a = torch::zeros({envs_, na_}, torch::kFloat32);
     float* p = a.data_ptr<float>();
-    if (c_.actions == "random") {
+    if (c_.actions == RolloutActions::kRandom) {
       for (long i = 0; i < envs_ * na_; ++i) p[i] = float(rng_.uniform(-1, 1));
-    } else if (c_.actions == "sinusoid") {
+    } else if (c_.actions == RolloutActions::kSinusoid) {
       const double t = dt_ * double(step);
       for (int e = 0; e < envs_; ++e)
         for (int i = 0; i < na_; ++i)
@@ -63,7 +55,6 @@ class ActionSource {
 }  // namespace
 
 void run_sim_rollout(const SimRolloutConfig& cfg, RunContext& ctx) {
-  using Clock = std::chrono::steady_clock;
   EnvPoolConfig pc;
   pc.task.object = cfg.object;
   pc.task.episode_length = cfg.episode_length;
@@ -74,7 +65,7 @@ void run_sim_rollout(const SimRolloutConfig& cfg, RunContext& ctx) {
   EnvPool pool(pc);
   const TaskConfig& task = pool.task().config();
   ctx.log("sim.rollout: " + cfg.object + ", " + std::to_string(cfg.num_envs) + " envs x " +
-          std::to_string(cfg.steps) + " steps, " + cfg.actions + " actions, " +
+          std::to_string(cfg.steps) + " steps, " + enum_name(cfg.actions) + " actions, " +
           std::to_string(cfg.threads) + " threads, randomisation " +
           (cfg.randomization ? "on" : "off"));
   ActionSource source(cfg, pool.num_envs(), pool.num_actions(), task.dt * task.decimation);
@@ -89,9 +80,9 @@ void run_sim_rollout(const SimRolloutConfig& cfg, RunContext& ctx) {
   double frame_s = 0;
   auto publish_frame = [&](long step) {
     if (!viewer) return;
-    const auto f0 = Clock::now();
+    const Stopwatch sw;
     ctx.snapshot(viewer->snapshot(pool.env(0), "sim_env0", step));
-    frame_s += std::chrono::duration<double>(Clock::now() - f0).count();
+    frame_s += sw.seconds();
     ++frames;
   };
   publish_frame(0);
@@ -105,9 +96,9 @@ void run_sim_rollout(const SimRolloutConfig& cfg, RunContext& ctx) {
       break;
     }
     const torch::Tensor a = source.next(step);
-    const auto t0 = Clock::now();
+    const Stopwatch sw;
     const PoolStep s = pool.step(a);
-    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double dt = sw.seconds();
     stepping_s += dt;
     batch_s += dt;
     total.add(s);
@@ -116,19 +107,20 @@ void run_sim_rollout(const SimRolloutConfig& cfg, RunContext& ctx) {
     if (viewer && done % cfg.frame_every == 0) publish_frame(done);
     if (done % cfg.log_every == 0 || done == cfg.steps) {
       ctx.metric(done, "mean_reward", batch.reward / double(batch.env_steps));
-      ctx.metric(done, "episodes", double(batch.episodes));
-      if (batch.episodes > 0) {
-        ctx.metric(done, "episode_length", double(batch.length) / batch.episodes);
-        ctx.metric(done, "episode_successes", double(batch.successes) / batch.episodes);
+      ctx.metric(done, "episodes", double(batch.episodes.episodes));
+      const auto& be = batch.episodes;
+      if (be.episodes > 0) {
+        ctx.metric(done, "episode_length", double(be.length) / be.episodes);
+        ctx.metric(done, "episode_successes", double(be.goals) / be.episodes);
       }
-      ctx.metric(done, "drops", double(batch.drops));
-      ctx.metric(done, "faults", double(batch.faults));
+      ctx.metric(done, "drops", double(be.dropped));
+      ctx.metric(done, "faults", double(be.faults));
       ctx.metric(done, "consecutive_successes", pool.consecutive_successes());
       ctx.metric(done, "env_steps_per_s", batch_s > 0 ? batch.env_steps / batch_s : 0.0);
       char line[160];
       std::snprintf(line, sizeof line, "step %ld/%d reward %.3f episodes %ld drops %ld", done,
-                    cfg.steps, batch.reward / double(batch.env_steps), total.episodes,
-                    total.drops);
+                    cfg.steps, batch.reward / double(batch.env_steps), total.episodes.episodes,
+                    total.episodes.dropped);
       ctx.progress(double(done) / cfg.steps, line);
       batch = Tally();
       batch_s = 0;
@@ -138,7 +130,7 @@ void run_sim_rollout(const SimRolloutConfig& cfg, RunContext& ctx) {
   const double policy = std::max<double>(1.0, double(tm.policy_steps));
   json summary = json::object();
   summary["object"] = cfg.object;
-  summary["actions"] = cfg.actions;
+  summary["actions"] = enum_name(cfg.actions);
   summary["num_envs"] = cfg.num_envs;
   summary["threads"] = cfg.threads;
   summary["randomization"] = cfg.randomization;
@@ -148,12 +140,13 @@ void run_sim_rollout(const SimRolloutConfig& cfg, RunContext& ctx) {
   summary["seconds"] = stepping_s;
   summary["env_steps_per_s"] = stepping_s > 0 ? total.env_steps / stepping_s : 0.0;
   summary["mean_reward"] = total.env_steps > 0 ? total.reward / total.env_steps : 0.0;
-  summary["episodes"] = total.episodes;
-  summary["mean_episode_return"] = total.episodes ? total.ret / total.episodes : 0.0;
-  summary["mean_episode_length"] = total.episodes ? double(total.length) / total.episodes : 0.0;
-  summary["successes"] = total.successes;
-  summary["drops"] = total.drops;
-  summary["drop_rate"] = total.episodes ? double(total.drops) / total.episodes : 0.0;
+  const auto& te = total.episodes;
+  summary["episodes"] = te.episodes;
+  summary["mean_episode_return"] = te.episodes ? te.ret / te.episodes : 0.0;
+  summary["mean_episode_length"] = te.episodes ? double(te.length) / te.episodes : 0.0;
+  summary["successes"] = te.goals;
+  summary["drops"] = te.dropped;
+  summary["drop_rate"] = te.episodes ? double(te.dropped) / te.episodes : 0.0;
   summary["faults"] = pool.faults();
   summary["consecutive_successes"] = pool.consecutive_successes();
   summary["frames"] = frames;

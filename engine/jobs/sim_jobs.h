@@ -9,7 +9,7 @@
 //   episode_successes (means over those episodes, when any), drops, faults,
 //   consecutive_successes (IsaacLab's running metric), env_steps_per_s.
 // Frames: every `frame_every` policy steps (and at step 0) a rendered view of env 0 (hand,
-// object, goal marker; engine/jobs/sim_frames.h) is published as the kFrame snapshot "sim_env0";
+// object, goal marker; engine/scene/sim_viewer.h) is published as the kFrame snapshot "sim_env0";
 // 0 turns frames off. Without EGL the job logs a warning and runs without frames.
 #pragma once
 
@@ -19,17 +19,23 @@
 #include "engine/assets/objects.h"
 #include "engine/core/config.h"
 #include "engine/core/run_context.h"
-#include "engine/jobs/sim_frames.h"
+#include "engine/scene/sim_viewer.h"
 
 namespace reorient {
 
 class JobRegistry;
 
+/// Where sim.rollout's actions come from: uniform in [-1, 1], zeros, or a sinusoid per joint
+/// (phase-shifted across joints).
+enum class RolloutActions { kRandom, kZero, kSinusoid };
+REORIENT_ENUM_NAMES(RolloutActions, {RolloutActions::kRandom, "random"},
+                    {RolloutActions::kZero, "zero"}, {RolloutActions::kSinusoid, "sinusoid"})
+
 struct SimRolloutConfig {
   std::string object = "rubiks_cube";
   int num_envs = 16;
   int steps = 600;  ///< policy steps per env
-  std::string actions = "random";
+  RolloutActions actions = RolloutActions::kRandom;
   double sinusoid_period_s = 2.0;
   double sinusoid_amplitude = 0.5;
   std::int64_t seed = 0;
@@ -45,7 +51,7 @@ struct SimRolloutConfig {
     v("object", object, "library object", Rule().one_of(object_names()));
     v("num_envs", num_envs, "environments", Rule().ge(1).le(4096));
     v("steps", steps, "policy steps per environment", Rule().ge(1));
-    v("actions", actions, "action source", Rule().one_of({"random", "zero", "sinusoid"}));
+    v("actions", actions, "action source");
     v("sinusoid_period_s", sinusoid_period_s, "period of the sinusoid actions (s)",
       Rule().gt(0));
     v("sinusoid_amplitude", sinusoid_amplitude, "amplitude of the sinusoid actions",

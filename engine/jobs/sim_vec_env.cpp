@@ -2,17 +2,6 @@
 
 namespace reorient {
 
-json episode_json(const FinishedEpisode& e, double consecutive_successes) {
-  return json{{"return", e.ret},
-              {"length", e.length},
-              {"successes", e.successes},
-              {"success", e.successes > 0},
-              {"consecutive_successes", consecutive_successes},
-              {"dropped", e.dropped},
-              {"rot_dist", e.rot_dist},
-              {"fault", e.fault}};
-}
-
 SimVecEnv::SimVecEnv(const EnvPoolConfig& config, const std::string& path)
     : pool_(config, path) {}
 
@@ -34,9 +23,7 @@ learn::VecStep SimVecEnv::convert(PoolStep&& s) const {
   out.reward = std::move(s.reward);
   out.terminated = std::move(s.terminated);
   out.truncated = std::move(s.truncated);
-  out.finished.reserve(s.finished.size());
-  for (const auto& e : s.finished)
-    out.finished.push_back(episode_json(e, pool_.consecutive_successes()));
+  out.finished = std::move(s.finished);
   return out;
 }
 

@@ -67,7 +67,7 @@ VecStep PointReachEnv::step(const torch::Tensor& actions) {
   const auto acc = act.accessor<double, 2>();
   std::vector<float> reward(n);
   std::vector<bool> term(n), trunc(n);
-  std::vector<json> finished;
+  std::vector<FinishedEpisode> finished;
   for (int e = 0; e < n; ++e) {
     const double ax = std::clamp(acc[e][0], -1.0, 1.0), ay = std::clamp(acc[e][1], -1.0, 1.0);
     vx_[e] += cfg_.dt * (cfg_.force_gain * ax - cfg_.damping * vx_[e]);
@@ -82,10 +82,15 @@ VecStep PointReachEnv::step(const torch::Tensor& actions) {
     term[e] = std::max(std::abs(px_[e]), std::abs(py_[e])) > cfg_.arena_half;
     trunc[e] = !term[e] && t_[e] >= cfg_.episode_steps;
     if (term[e] || trunc[e]) {
-      finished.push_back({{"return", ret_[e]},
-                          {"length", t_[e]},
-                          {"success", trunc[e] && dist < cfg_.success_radius},
-                          {"final_distance", dist}});
+      FinishedEpisode done;
+      done.env = e;
+      done.ret = ret_[e];
+      done.length = t_[e];
+      done.successes = trunc[e] && dist < cfg_.success_radius ? 1 : 0;
+      done.dropped = term[e];
+      done.truncated = trunc[e];
+      done.rot_dist = dist;
+      finished.push_back(done);
       reset_env(e);
     }
   }

@@ -52,7 +52,7 @@ Ppo::Ppo(ActorCritic model, const PpoAlgoConfig& cfg)
 
 void Ppo::set_learning_rate(double lr) {
   lr_ = lr;
-  set_learning_rate(*optimizer_, lr);
+  learn::set_learning_rate(*optimizer_, lr);
 }
 
 UpdateStats Ppo::update(const RolloutStorage& storage, torch::Generator gen) {

@@ -7,44 +7,34 @@
 #include <map>
 
 #include "engine/core/error.h"
+#include "engine/core/timer.h"
 #include "engine/learn/checkpoint.h"
+#include "engine/learn/policy_checkpoint.h"
 
 namespace reorient::learn {
 namespace {
 
-using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-/// What a checkpoint holds besides the optimiser: the actor-critic and the runner's tensors.
-class RunnerStateImpl : public torch::nn::Module {
- public:
-  RunnerStateImpl(ActorCritic model, torch::Tensor rng, torch::Tensor actor_obs,
-                  torch::Tensor critic_obs) {
-    register_module("policy", std::move(model));
-    register_buffer("rng_state", std::move(rng));
-    register_buffer("actor_obs", std::move(actor_obs));
-    register_buffer("critic_obs", std::move(critic_obs));
+/// Means over the window of every figure an episode record carries, under the metric names of
+/// IterationStats::episode.
+std::vector<std::pair<std::string, double>> episode_means(const std::deque<FinishedEpisode>& w) {
+  double ret = 0, length = 0, successes = 0, success = 0, cs = 0, dropped = 0, rot = 0, fault = 0;
+  for (const auto& e : w) {
+    ret += e.ret;
+    length += e.length;
+    successes += e.successes;
+    success += e.success();
+    cs += e.consecutive_successes;
+    dropped += e.dropped;
+    rot += e.rot_dist;
+    fault += e.fault;
   }
-};
-TORCH_MODULE(RunnerState);
-
-json episode_means(const std::deque<json>& window) {
-  std::map<std::string, std::pair<double, int>> acc;
-  for (const auto& e : window) {
-    for (const auto& [k, v] : e.items()) {
-      if (v.is_number() || v.is_boolean()) {
-        auto& a = acc[k];
-        a.first += v.is_boolean() ? (v.get<bool>() ? 1.0 : 0.0) : v.get<double>();
-        a.second += 1;
-      }
-    }
-  }
-  json out = json::object();
-  for (const auto& [k, a] : acc) out[k] = a.first / a.second;
-  return out;
+  if (w.empty()) return {};
+  const double n = static_cast<double>(w.size());
+  return {{"consecutive_successes", cs / n}, {"dropped", dropped / n},
+          {"episode_length", length / n},   {"episode_return", ret / n},
+          {"fault", fault / n},             {"rot_dist", rot / n},
+          {"success_rate", success / n},    {"successes", successes / n}};
 }
 
 }  // namespace
@@ -77,7 +67,7 @@ void PpoRunner::observe(const VecStep& step) {
 
 IterationStats PpoRunner::iterate() {
   IterationStats st;
-  const auto t0 = Clock::now();
+  Stopwatch collection;
   const double gamma = cfg_.algorithm.gamma;
   double reward_sum = 0;
   for (int t = 0; t < cfg_.runner.num_steps_per_env; ++t) {
@@ -113,12 +103,12 @@ IterationStats PpoRunner::iterate() {
   }
   storage_->compute_returns(last_values, gamma, cfg_.algorithm.lam,
                             !cfg_.algorithm.normalize_advantage_per_mini_batch);
-  st.collection_s = seconds_since(t0);
+  st.collection_s = collection.seconds();
 
-  const auto t1 = Clock::now();
+  Stopwatch learning;
   st.update = ppo_->update(*storage_, gen_);
   storage_->clear();
-  st.learn_s = seconds_since(t1);
+  st.learn_s = learning.seconds();
   if (!st.update.finite)
     throw RunError("non-finite PPO loss in the update of iteration " +
                    std::to_string(iteration_ + 1) + " (diverged: NaN/inf in loss or KL)");
@@ -172,13 +162,7 @@ bool PpoRunner::train(RunContext& ctx, const std::string& checkpoint_name,
       ctx.metric(it, "env_steps_per_s", st.env_steps_per_s);
       ctx.metric(it, "collection_s", st.collection_s);
       ctx.metric(it, "learn_s", st.learn_s);
-      for (const auto& [k, v] : st.episode.items()) {
-        const std::string name = k == "success" ? "success_rate"
-                                 : k == "length" ? "episode_length"
-                                 : k == "return" ? "episode_return"
-                                                 : k;
-        ctx.metric(it, name, v.get<double>());
-      }
+      for (const auto& [name, value] : st.episode) ctx.metric(it, name, value);
     }
     char msg[160];
     std::snprintf(msg, sizeof msg, "iteration %d/%d reward %.3f kl %.4f lr %.2e", st.iteration,
@@ -196,7 +180,7 @@ bool PpoRunner::train(RunContext& ctx, const std::string& checkpoint_name,
 
 void PpoRunner::save(const std::filesystem::path& path) const {
   RunnerState state(model_, gen_.get_state(), actor_obs_, critic_obs_);
-  json meta = {{"format", "reorient.ppo/1"},
+  json meta = {{"format", kPolicyCheckpointFormat},
                {"iteration", iteration_},
                {"learning_rate", ppo_->learning_rate()},
                {"actor_input", input_.name()},
@@ -208,15 +192,13 @@ void PpoRunner::save(const std::filesystem::path& path) const {
                {"critic_layout", spec_.critic_layout},
                {"ppo", config::to_json(cfg_)}};
   meta["episode_window"] = json::array();
-  for (const auto& e : window_) meta["episode_window"].push_back(e);
+  for (const auto& e : window_) meta["episode_window"].push_back(to_json(e));
   if (const auto* r = dynamic_cast<const ResumableEnv*>(&env_)) meta["env_state"] = r->save_state();
   save_checkpoint(path, *state, &ppo_->optimizer(), meta);
 }
 
 bool PpoRunner::load(const std::filesystem::path& path) {
-  const json head = read_checkpoint_meta(path);
-  if (head.value("format", "") != "reorient.ppo/1")
-    throw RunError("checkpoint " + path.string() + " is not a PPO checkpoint");
+  const json head = read_policy_header(path);
   for (const char* k : {"actor_dim", "critic_dim", "num_actions"}) {
     const int want = std::string(k) == "actor_dim" ? input_.dim()
                      : std::string(k) == "critic_dim" ? spec_.critic_dim
@@ -234,7 +216,8 @@ bool PpoRunner::load(const std::filesystem::path& path) {
   iteration_ = meta.at("iteration").get<int>();
   ppo_->set_learning_rate(meta.at("learning_rate").get<double>());
   window_.clear();
-  for (const auto& e : meta.value("episode_window", json::array())) window_.push_back(e);
+  for (const auto& e : meta.value("episode_window", json::array()))
+    window_.push_back(episode_from_json(e, path.string() + ": episode_window"));
   auto* resumable = dynamic_cast<ResumableEnv*>(&env_);
   if (resumable && meta.contains("env_state") &&
       meta.value("num_envs", -1) == spec_.num_envs) {
@@ -248,64 +231,6 @@ bool PpoRunner::load(const std::filesystem::path& path) {
   actor_obs_ = input_.features(first);
   critic_obs_ = first.critic_obs.detach().to(torch::kFloat32);
   return false;
-}
-
-ActorCritic load_policy(const std::filesystem::path& path, json* meta) {
-  const json head = read_checkpoint_meta(path);
-  if (head.value("format", "") != "reorient.ppo/1")
-    throw RunError("checkpoint " + path.string() + " is not a PPO checkpoint");
-  const auto cfg = config::parse<PpoConfig>(head.at("ppo"), "checkpoint.ppo");
-  ActorCritic model(head.at("actor_dim").get<int>(), head.at("critic_dim").get<int>(),
-                    head.at("num_actions").get<int>(), cfg.policy);
-  RunnerState state(model, torch::zeros({0}, torch::kUInt8), torch::zeros({0}),
-                    torch::zeros({0}));
-  load_checkpoint(path, *state, nullptr);
-  if (meta) *meta = head;
-  return model;
-}
-
-std::vector<json> run_eval_episodes(
-    ActorCritic model, ActorInput& input, VecEnv& env, int max_steps,
-    const std::function<void(int t, const std::vector<bool>& done)>& on_step,
-    std::optional<torch::Generator> sample) {
-  const int n = env.spec().num_envs;
-  std::vector<json> first(n);
-  std::vector<bool> done(n, false);
-  int remaining = n;
-  VecStep step = env.reset();
-  if (on_step) on_step(0, done);
-  for (int t = 0; t < max_steps && remaining > 0; ++t) {
-    torch::Tensor actions;
-    if (sample) {
-      torch::NoGradGuard no_grad;
-      auto [mean, std] = model->distribution(input.features(step));
-      actions = mean + std * torch::randn(mean.sizes(), *sample);
-    } else {
-      actions = model->act_inference(input.features(step));
-    }
-    step = env.step(actions);
-    const auto ended = torch::logical_or(step.terminated, step.truncated).to(torch::kBool);
-    const auto ended_acc = ended.accessor<bool, 1>();
-    std::size_t k = 0;
-    for (int e = 0; e < n; ++e) {
-      if (!ended_acc[e]) continue;
-      if (k >= step.finished.size())
-        throw RunError("environment reported fewer finished episodes than done flags");
-      if (!done[e]) {
-        first[e] = step.finished[k];
-        done[e] = true;
-        --remaining;
-      }
-      ++k;
-    }
-    if (k != step.finished.size())
-      throw RunError("environment reported more finished episodes than done flags");
-    if (on_step) on_step(t + 1, done);
-  }
-  std::vector<json> out;
-  for (int e = 0; e < n; ++e)
-    if (done[e]) out.push_back(first[e]);
-  return out;
 }
 
 }  // namespace reorient::learn

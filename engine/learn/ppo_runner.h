@@ -16,6 +16,8 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "engine/core/run_context.h"
 #include "engine/learn/ppo.h"
@@ -34,14 +36,14 @@ class ResumableEnv {
 };
 
 /// One iteration's figures. Episode figures are means over the last 100 finished episodes
-/// (RSL-RL's window); `episode` holds the mean of every numeric key the env reports in
-/// VecStep::finished ("return", "length", "successes", "consecutive_successes", ...), with
-/// boolean keys as rates.
+/// (RSL-RL's window); `episode` holds, under their metric names, the means of the episode
+/// records' figures: episode_return, episode_length, success_rate (episodes with a success),
+/// successes, consecutive_successes, dropped, rot_dist, fault.
 struct IterationStats {
   int iteration = 0;          ///< 1-based: the iteration just completed
   UpdateStats update;
   double mean_reward = 0;     ///< mean env reward per step over the rollout
-  json episode = json::object();
+  std::vector<std::pair<std::string, double>> episode;
   int episodes_finished = 0;  ///< in this iteration
   double collection_s = 0, learn_s = 0, env_steps_per_s = 0;
 };
@@ -87,25 +89,8 @@ class PpoRunner {
   std::unique_ptr<RolloutStorage> storage_;
   torch::Generator gen_;
   torch::Tensor actor_obs_, critic_obs_;  ///< current (E, Da), (E, Dc)
-  std::deque<json> window_;               ///< last 100 finished episodes
+  std::deque<FinishedEpisode> window_;    ///< last 100 finished episodes
   int iteration_ = 0;
 };
-
-/// The actor-critic (with its normalisers) of a checkpoint written by PpoRunner::save, for
-/// evaluation; `meta` (optional) receives the header. Throws RunError for another file.
-ActorCritic load_policy(const std::filesystem::path& path, json* meta = nullptr);
-
-/// Evaluation episodes: steps `env` from reset() until every env finished one episode (or
-/// max_steps) and returns those first episodes' `finished` entries, one per env. Actions are
-/// the policy mean (the paper's protocol) or, with `sample` set, drawn from the policy's
-/// Gaussian with that generator (a diagnostic: how much of a policy's success is its noise).
-/// Assumes the env lists VecStep::finished in ascending env order (RunError when the count
-/// disagrees with the done flags). `on_step` (optional) is called after the reset with t = 0
-/// and after every step with t = steps taken; done[e] is true once env e's first episode
-/// ended (the env then already shows its next episode).
-std::vector<json> run_eval_episodes(
-    ActorCritic model, ActorInput& input, VecEnv& env, int max_steps,
-    const std::function<void(int t, const std::vector<bool>& done)>& on_step = {},
-    std::optional<torch::Generator> sample = std::nullopt);
 
 }  // namespace reorient::learn

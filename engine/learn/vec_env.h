@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "engine/core/config.h"
+#include "engine/core/episode.h"
 
 namespace reorient::learn {
 
@@ -33,9 +34,9 @@ struct VecStep {
   torch::Tensor reward;      ///< (E) reward of the step just taken (zeros after reset())
   torch::Tensor terminated;  ///< (E) bool
   torch::Tensor truncated;   ///< (E) bool
-  /// Episodes that ended in this step: one entry per ended episode, for logging, e.g.
-  /// {"return": .., "length": .., "successes": .., "consecutive_successes": .., "dropped": ..}.
-  std::vector<json> finished;
+  /// Episodes that ended in this step, one per ended episode, in ascending env order (the
+  /// order of the done flags).
+  std::vector<FinishedEpisode> finished;
 };
 
 class VecEnv {

@@ -218,9 +218,15 @@ PoolStep EnvPool::step(const torch::Tensor& actions) {
     }
     s.ended = s.terminated || s.truncated;
     if (s.ended) {
-      s.episode = FinishedEpisode{i,          s.ret,       s.length, info.successes,
-                                  info.terminated && !s.fault, s.truncated, s.fault,
-                                  std::isfinite(info.rot_dist) ? info.rot_dist : 0.0};
+      s.episode = FinishedEpisode{};
+      s.episode.env = i;
+      s.episode.ret = s.ret;
+      s.episode.length = s.length;
+      s.episode.successes = info.successes;
+      s.episode.dropped = info.terminated && !s.fault;
+      s.episode.truncated = s.truncated;
+      s.episode.fault = s.fault;
+      s.episode.rot_dist = std::isfinite(info.rot_dist) ? info.rot_dist : 0.0;
       s.ret = 0;
       s.length = 0;
       if (s.fault) rebuild(i);
@@ -266,6 +272,7 @@ PoolStep EnvPool::step(const torch::Tensor& actions) {
     const double av = task_->config().av_factor;
     consecutive_successes_ = av * ended_successes / double(out.finished.size()) +
                              (1 - av) * consecutive_successes_;
+    for (auto& e : out.finished) e.consecutive_successes = consecutive_successes_;
   }
   ++policy_steps_;
   return out;

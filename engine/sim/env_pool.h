@@ -38,6 +38,7 @@
 #include <vector>
 
 #include "engine/core/config.h"
+#include "engine/core/episode.h"
 #include "engine/sim/reorient_env.h"
 
 namespace reorient {
@@ -58,18 +59,6 @@ struct EnvPoolConfig {
       Rule().one_of({"teacher", "proprio"}));
     v("seed", seed, "seed of every environment's random streams", Rule().ge(0));
   }
-};
-
-/// One episode that ended.
-struct FinishedEpisode {
-  int env = 0;
-  double ret = 0;       ///< sum of the episode's rewards
-  int length = 0;       ///< policy steps (not reset by successes)
-  int successes = 0;    ///< goals reached
-  bool dropped = false;    ///< terminated by a fall
-  bool truncated = false;  ///< time-out or success cap
-  bool fault = false;      ///< ended by a numerical fault
-  double rot_dist = 0;     ///< d_R (rad) from the goal of the episode's last step
 };
 
 struct PoolStep {

@@ -15,45 +15,15 @@
 #include "engine/core/fs.h"
 #include "engine/jobs/registry.h"
 #include "engine/learn/checkpoint.h"
+#include "engine/learn/policy_checkpoint.h"
 #include "engine/nn/threads.h"
+#include "tests/memory_context.h"
 
 namespace reorient {
 namespace {
 
 namespace fs = std::filesystem;
-
-class MemoryContext : public RunContext {
- public:
-  explicit MemoryContext(fs::path dir) : dir_(std::move(dir)) {
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void metric(std::int64_t step, std::string_view name, double v) override {
-    names.emplace_back(name);
-    values[std::string(name)].emplace_back(step, v);
-  }
-  void progress(double, std::string_view) override {}
-  void log(std::string_view l) override { logs.emplace_back(l); }
-  void snapshot(const Snapshot& s) override { snapshots.push_back(s); }
-  void artifact(const std::string& f) override { artifacts.push_back(f); }
-  void summary(const json& s) override { summary_json = s; }
-  bool should_stop() const override { return false; }
-  fs::path artifacts_dir() const override { return dir_; }
-  std::optional<fs::path> resume_from() const override { return resume; }
-  std::optional<fs::path> resume;
-  std::vector<std::string> names, artifacts, logs;
-  std::map<std::string, std::vector<std::pair<std::int64_t, double>>> values;
-  std::vector<Snapshot> snapshots;
-  json summary_json;
-  bool logged(const std::string& what) const {
-    for (const auto& l : logs)
-      if (l.find(what) != std::string::npos) return true;
-    return false;
-  }
-
- private:
-  fs::path dir_;
-};
+using test::MemoryContext;
 
 std::string field_of(const json& spec) {
   try {
@@ -122,7 +92,7 @@ TEST(PolicyJobs, PaperTeacherPresetRunsAFewIterationsAtReducedEnvCount) {
   EXPECT_EQ(meta["iteration"], 2);
   EXPECT_EQ(meta["actor_dim"], 154);
   EXPECT_EQ(meta["critic_dim"], 190);
-  EXPECT_NE(std::find(ctx.names.begin(), ctx.names.end(), "kl"), ctx.names.end());
+  EXPECT_TRUE(ctx.has_metric("kl"));
 }
 
 TEST(PolicyJobs, TeacherTrainsAndEvaluatesOnTheHand) {
@@ -192,8 +162,7 @@ TEST(PolicyJobs, TeacherTrainsAndEvaluatesOnTheHand) {
   EXPECT_EQ(ectx.snapshots[0].kind, Snapshot::Kind::kFrame);
   const fs::path seq = ectx.artifacts_dir() / "frames" / "rubiks_cube" / "trial_00";
   ASSERT_TRUE(fs::exists(seq / "frame_0000.png"));
-  EXPECT_NE(std::find(ectx.artifacts.begin(), ectx.artifacts.end(), "frames/rubiks_cube/trial_00"),
-            ectx.artifacts.end());
+  EXPECT_TRUE(ectx.has_artifact("frames/rubiks_cube/trial_00"));
   int frames = 0;
   for (const auto& f : fs::directory_iterator(seq)) {
     ++frames;
@@ -220,7 +189,7 @@ TEST(PolicyJobs, TrainingEvaluationKeepsTheBestCheckpoint) {
   MemoryContext ctx(fs::temp_directory_path() / "reorient_policy_train_eval");
   r.find("policy.train")->run(r.validate({{"kind", "policy.train"}, {"config", config}}).config,
                               ctx);
-  const auto& evals = ctx.values["eval_success_rate"];
+  const auto evals = ctx.series("eval_success_rate");
   ASSERT_EQ(evals.size(), 3u);  // iterations 2, 4 and the last, 5
   EXPECT_EQ(evals[0].first, 2);
   EXPECT_EQ(evals[2].first, 5);
@@ -248,11 +217,11 @@ TEST(PolicyJobs, TrainingEvaluationKeepsTheBestCheckpoint) {
   more.resume = ctx.artifacts_dir() / "policy.pt";
   r.find("policy.train")->run(r.validate({{"kind", "policy.train"}, {"config", config}}).config,
                               more);
-  ASSERT_EQ(more.values["eval_success_rate"].size(), 2u);  // iterations 6 and 7
+  ASSERT_EQ(more.series("eval_success_rate").size(), 2u);  // iterations 6 and 7
   const json after = json::parse(read_file(more.artifacts_dir() / "policy_best.json"));
   double top = want.second;
   std::int64_t top_it = want.first;
-  for (const auto& e : more.values["eval_success_rate"])
+  for (const auto& e : more.series("eval_success_rate"))
     if (e.second > top) top = e.second, top_it = e.first;
   EXPECT_EQ(after["iteration"], top_it);
   EXPECT_TRUE(fs::exists(more.artifacts_dir() / "policy_best.pt"));

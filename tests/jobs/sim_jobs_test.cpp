@@ -9,44 +9,20 @@
 
 #include "engine/jobs/registry.h"
 #include "engine/jobs/sim_vec_env.h"
+#include "tests/memory_context.h"
 
 namespace reorient {
 namespace {
 
 namespace fs = std::filesystem;
 
-/// Keeps metrics and the summary in memory.
-class MemoryContext : public RunContext {
+/// The scratch context of these tests.
+class MemoryContext : public test::MemoryContext {
  public:
-  MemoryContext() : dir_(fs::temp_directory_path() / "reorient_sim_jobs_test") {
-    fs::create_directories(dir_);
-  }
-  void metric(std::int64_t step, std::string_view name, double value) override {
-    metrics[std::string(name)].push_back({step, value});
-  }
-  void progress(double f, std::string_view) override { last_progress = f; }
-  void log(std::string_view l) override { logs.emplace_back(l); }
-  void snapshot(const Snapshot& snap) override { snapshots.push_back(snap); }
-  void artifact(const std::string&) override {}
-  void summary(const json& s) override { summary_json = s; }
-  bool should_stop() const override { return false; }
-  fs::path artifacts_dir() const override { return dir_; }
-
-  std::map<std::string, std::vector<std::pair<std::int64_t, double>>> metrics;
-  json summary_json;
-  double last_progress = 0;
-  std::vector<std::string> logs;
-  std::vector<Snapshot> snapshots;
-  bool logged(const std::string& what) const {
-    for (const auto& l : logs)
-      if (l.find(what) != std::string::npos) return true;
-    return false;
-  }
-
- private:
-  fs::path dir_;
+  MemoryContext() : test::MemoryContext(fs::temp_directory_path() / "reorient_sim_jobs_test") {}
 };
 
+/// Keeps metrics and the summary in memory.
 SimRolloutConfig tiny() {
   SimRolloutConfig c;
   c.num_envs = 2;
@@ -76,13 +52,13 @@ double foreground_fraction(const cv::Mat& bgr) {
 TEST(SimRollout, StreamsBatchesAndWritesTheSummary) {
   MemoryContext ctx;
   run_sim_rollout(tiny(), ctx);
-  ASSERT_EQ(ctx.metrics["mean_reward"].size(), 4u);
-  EXPECT_EQ(ctx.metrics["mean_reward"].back().first, 40);
-  for (const auto& [step, v] : ctx.metrics["mean_reward"]) EXPECT_TRUE(std::isfinite(v));
-  for (const auto& [step, v] : ctx.metrics["env_steps_per_s"]) EXPECT_GT(v, 0);
-  ASSERT_EQ(ctx.metrics["drops"].size(), 4u);
-  ASSERT_FALSE(ctx.metrics["episode_length"].empty());  // time-outs at 15 and 30
-  for (const auto& [step, v] : ctx.metrics["episode_length"]) {
+  ASSERT_EQ(ctx.series("mean_reward").size(), 4u);
+  EXPECT_EQ(ctx.series("mean_reward").back().first, 40);
+  for (const auto& [step, v] : ctx.series("mean_reward")) EXPECT_TRUE(std::isfinite(v));
+  for (const auto& [step, v] : ctx.series("env_steps_per_s")) EXPECT_GT(v, 0);
+  ASSERT_EQ(ctx.series("drops").size(), 4u);
+  ASSERT_FALSE(ctx.series("episode_length").empty());  // time-outs at 15 and 30
+  for (const auto& [step, v] : ctx.series("episode_length")) {
     EXPECT_GE(v, 1);
     EXPECT_LE(v, 15);
   }
@@ -94,7 +70,7 @@ TEST(SimRollout, StreamsBatchesAndWritesTheSummary) {
   EXPECT_LE(s["mean_episode_length"].get<double>(), 15.0);
   EXPECT_EQ(s["faults"], 0);
   EXPECT_GT(s["us_per_env_step"]["solver"].get<double>(), 0);
-  EXPECT_EQ(ctx.last_progress, 1.0);
+  EXPECT_EQ(ctx.progress_values.back(), 1.0);
 }
 
 TEST(SimRollout, PublishesRenderedFramesOfTheScene) {
@@ -151,9 +127,9 @@ TEST(SimRollout, SameSeedSameNumbersAndActionsMatter) {
   run_sim_rollout(c, b);
   EXPECT_EQ(a.summary_json["mean_reward"], b.summary_json["mean_reward"]);
   EXPECT_EQ(a.summary_json["mean_episode_return"], b.summary_json["mean_episode_return"]);
-  c.actions = "zero";
+  c.actions = RolloutActions::kZero;
   run_sim_rollout(c, zero);
-  c.actions = "sinusoid";
+  c.actions = RolloutActions::kSinusoid;
   run_sim_rollout(c, sine);
   EXPECT_NE(a.summary_json["mean_reward"], zero.summary_json["mean_reward"]);
   EXPECT_NE(zero.summary_json["mean_reward"], sine.summary_json["mean_reward"]);
@@ -203,13 +179,24 @@ TEST(SimVecEnv, SpecAndStepsThroughTheVecEnvInterface) {
   for (int k = 0; k < 4; ++k) st = env.step(torch::zeros({3, 20}));
   EXPECT_TRUE(st.truncated.all().item<bool>());
   ASSERT_EQ(st.finished.size(), 3u);
-  for (const json& e : st.finished) {
-    EXPECT_EQ(e["length"], 4);
-    for (const char* key : {"return", "successes", "consecutive_successes", "dropped", "fault"})
-      EXPECT_TRUE(e.contains(key)) << key;
+  for (std::size_t k = 0; k < st.finished.size(); ++k) {
+    const FinishedEpisode& e = st.finished[k];
+    EXPECT_EQ(e.env, static_cast<int>(k));
+    EXPECT_EQ(e.length, 4);
+    EXPECT_TRUE(e.truncated);
+    EXPECT_FALSE(e.dropped || e.fault);
+    EXPECT_DOUBLE_EQ(e.consecutive_successes, venv.pool().consecutive_successes());
     // d_R of the last step: a distance on SO(3), in [0, pi].
-    EXPECT_GE(e["rot_dist"].get<double>(), 0.0);
-    EXPECT_LE(e["rot_dist"].get<double>(), M_PI + 1e-9);
+    EXPECT_GE(e.rot_dist, 0.0);
+    EXPECT_LE(e.rot_dist, M_PI + 1e-9);
+    const json j = to_json(e);
+    for (const char* key : {"return", "length", "successes", "success", "consecutive_successes",
+                            "dropped", "rot_dist", "fault"})
+      EXPECT_TRUE(j.contains(key)) << key;
+    const FinishedEpisode back = episode_from_json(j);
+    EXPECT_EQ(back.length, e.length);
+    EXPECT_DOUBLE_EQ(back.rot_dist, e.rot_dist);
+    EXPECT_DOUBLE_EQ(back.consecutive_successes, e.consecutive_successes);
   }
 }
 

@@ -56,7 +56,7 @@ TEST(ClassicControl, TimeOutIsTruncatedAndLeavingTheArenaTerminates) {
     EXPECT_FALSE(s.terminated.any().item<bool>());
     EXPECT_EQ(s.finished.size(), last ? 2u : 0u);
     if (last) {
-      EXPECT_EQ(s.finished[0]["length"], 5);
+      EXPECT_EQ(s.finished[0].length, 5);
       EXPECT_EQ(s.critic_obs[0][8].item<float>(), 0.0f);  // new episode's first observation
     }
   }
@@ -70,8 +70,8 @@ TEST(ClassicControl, TimeOutIsTruncatedAndLeavingTheArenaTerminates) {
     if (terminated) {
       EXPECT_FALSE(s.truncated[0].item<bool>());
       ASSERT_EQ(s.finished.size(), 1u);
-      EXPECT_FALSE(s.finished[0]["success"].get<bool>());
-      EXPECT_LT(s.finished[0]["length"].get<int>(), 100);
+      EXPECT_FALSE(s.finished[0].success());
+      EXPECT_LT(s.finished[0].length, 100);
     }
   }
   EXPECT_TRUE(terminated);
@@ -99,7 +99,7 @@ TEST(ClassicControl, PdControllerReachesTheGoal) {
     s = env.step(PointReachEnv::pd_action(s.actor_obs, 3.0, 1.0));
     for (const auto& f : s.finished) {
       ++episodes;
-      successes += f["success"].get<bool>();
+      successes += f.success();
     }
   }
   EXPECT_EQ(episodes, 32);

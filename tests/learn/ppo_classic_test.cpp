@@ -29,8 +29,8 @@ EvalResult evaluate(Policy policy) {
   for (int t = 0; t < c.episode_steps; ++t) {
     s = env.step(policy(s.actor_obs));
     for (const auto& f : s.finished) {
-      r.mean_return += f["return"].get<double>();
-      r.success_rate += f["success"].get<bool>();
+      r.mean_return += f.ret;
+      r.success_rate += f.success();
       ++n;
     }
   }

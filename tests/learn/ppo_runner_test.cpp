@@ -8,46 +8,13 @@
 
 #include "engine/learn/checkpoint.h"
 #include "engine/learn/classic_control.h"
+#include "tests/memory_context.h"
 
 namespace reorient::learn {
 namespace {
 
 namespace fs = std::filesystem;
-
-class MemoryContext : public RunContext {
- public:
-  explicit MemoryContext(fs::path dir) : dir_(std::move(dir)) {
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void metric(std::int64_t step, std::string_view name, double value) override {
-    metrics.push_back({step, std::string(name), value});
-  }
-  void progress(double, std::string_view) override {}
-  void log(std::string_view line) override { logs.emplace_back(line); }
-  void snapshot(const Snapshot&) override {}
-  void artifact(const std::string&) override {}
-  void summary(const json&) override {}
-  bool should_stop() const override { return false; }
-  fs::path artifacts_dir() const override { return dir_; }
-  std::optional<fs::path> resume_from() const override { return resume; }
-  double value(std::int64_t step, const std::string& name) const {
-    for (const auto& m : metrics)
-      if (m.step == step && m.name == name) return m.value;
-    return std::nan("");
-  }
-  struct M {
-    std::int64_t step;
-    std::string name;
-    double value;
-  };
-  std::vector<M> metrics;
-  std::vector<std::string> logs;
-  std::optional<fs::path> resume;
-
- private:
-  fs::path dir_;
-};
+using test::MemoryContext;
 
 PpoConfig tiny_ppo(int iterations) {
   PpoConfig c = ppo_preset("small");
