@@ -6,8 +6,8 @@
 #include "bench/benchmarks.h"
 #include "engine/assets/mesh_builders.h"
 #include "engine/assets/objects.h"
-#include "engine/jobs/hand_scenes.h"
-#include "engine/jobs/render_jobs.h"
+#include "engine/scene/hand_scenes.h"
+#include "engine/scene/object_scenes.h"
 #include "engine/render/observation.h"
 
 namespace reorient::bench {

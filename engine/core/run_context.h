@@ -49,4 +49,12 @@ class RunContext {
   virtual std::optional<std::filesystem::path> resume_from() const { return std::nullopt; }
 };
 
+/// An encoded image that is both a file of the job and a snapshot for viewers: writes `bytes`
+/// to artifacts_dir()/relative_path (atomically, parent folders created), announces the artifact
+/// and publishes the same bytes as a snapshot named after the file (its path without the
+/// extension). `mime` is "image/png" or "image/jpeg".
+void publish_image(RunContext& ctx, Snapshot::Kind kind, const std::string& relative_path,
+                   std::string bytes, std::int64_t step = 0,
+                   const std::string& mime = "image/png");
+
 }  // namespace reorient

@@ -91,15 +91,14 @@ json cell_json(const EvalCell& c) {
   return j;
 }
 
-std::vector<double> levels_of(const EvalReport& r) {
-  std::vector<double> levels;
-  for (const auto& c : r.cells)
-    if (std::find(levels.begin(), levels.end(), c.occlusion) == levels.end())
-      levels.push_back(c.occlusion);
-  return levels;
-}
-
 }  // namespace
+
+std::vector<double> EvalReport::levels() const {
+  std::vector<double> out;
+  for (const auto& c : cells)
+    if (std::find(out.begin(), out.end(), c.occlusion) == out.end()) out.push_back(c.occlusion);
+  return out;
+}
 
 json EvalReport::to_json() const {
   json out = json::object();
@@ -107,7 +106,7 @@ json EvalReport::to_json() const {
   for (const auto& c : cells) per.push_back(cell_json(c));
   out["cells"] = per;
   json pooled_levels = json::array();
-  for (double l : levels_of(*this)) pooled_levels.push_back(cell_json(pooled(l)));
+  for (double l : levels()) pooled_levels.push_back(cell_json(pooled(l)));
   out["pooled"] = pooled_levels;
   return out;
 }
@@ -132,13 +131,13 @@ std::vector<std::string> write_eval_outputs(const EvalReport& report,
     }
   };
   for (const auto& c : report.cells) add(c);
-  for (double l : levels_of(report)) add(report.pooled(l));
+  for (double l : report.levels()) add(report.pooled(l));
   write_file_atomic(dir / (prefix + "eval.csv"), ev.str());
   write_file_atomic(dir / (prefix + "calibration.csv"), cal.str());
   written.push_back(prefix + "eval.csv");
   written.push_back(prefix + "calibration.csv");
 
-  for (double level : levels_of(report)) {
+  for (double level : report.levels()) {
     plot::Figure fig;
     char title[128];
     std::snprintf(title, sizeof title, "Calibration: latent distance vs geodesic angle (occlusion p = %.1f)", level);

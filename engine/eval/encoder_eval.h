@@ -46,6 +46,8 @@ struct EvalReport {
   std::vector<EvalCell> cells;  ///< one per (object, level), objects outer
   /// Pooled over the given objects at one level (e.g. the four benchmark objects).
   EvalCell pooled(double level, const std::vector<std::string>& objects = {}) const;
+  /// The occlusion levels of the cells, in order of first appearance.
+  std::vector<double> levels() const;
   json to_json() const;
 };
 

@@ -56,15 +56,8 @@ void write_json(Session& s, RunContext& ctx, const std::string& name, const json
 }
 
 void write_plot(Session& s, RunContext& ctx, const std::string& name, const cv::Mat& img) {
-  plot::write_png(img, ctx.artifacts_dir() / name);
-  ctx.artifact(name);
+  publish_image(ctx, Snapshot::Kind::kPlot, name, plot::encode_png(img));
   s.artifacts.push_back(name);
-  Snapshot snap;
-  snap.kind = Snapshot::Kind::kPlot;
-  snap.name = name.substr(0, name.size() - 4);
-  snap.mime = "image/png";
-  snap.bytes = read_file(ctx.artifacts_dir() / name);
-  ctx.snapshot(snap);
 }
 
 void finish(Session& s, RunContext& ctx) {

@@ -2,51 +2,55 @@
 #include "engine/jobs/encoder_jobs.h"
 
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 
 #include "engine/core/error.h"
 #include "engine/core/fs.h"
 #include "engine/jobs/registry.h"
 #include "engine/learn/checkpoint.h"
+#include "engine/learn/rendered_pairs.h"
 
 namespace reorient {
 namespace {
 
 const std::vector<std::string> kBenchmarkObjects = {"peach", "pear", "rubiks_cube", "tuna_can"};
 
+json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+/// Pooled figures per occlusion level: {"occ0.0": {"pearson", "spearman", "mae_rad"}, ...}.
 json headline(const eval::EvalReport& r) {
   json h = json::object();
-  const json all = r.to_json();
-  for (const auto& cell : all["pooled"]) {
+  for (double level : r.levels()) {
+    const eval::EvalCell p = r.pooled(level);
     char key[64];
-    std::snprintf(key, sizeof key, "occ%.1f", cell["occlusion"].get<double>());
-    h[key] = {{"pearson", cell["pearson"]}, {"spearman", cell["spearman"]}, {"mae_rad", cell["mae_rad"]}};
+    std::snprintf(key, sizeof key, "occ%.1f", level);
+    h[key] = {{"pearson", finite_or_null(p.pearson)},
+              {"spearman", finite_or_null(p.spearman)},
+              {"mae_rad", finite_or_null(p.mae)}};
   }
   return h;
 }
 
-void metrics_of(RunContext& ctx, std::int64_t step, const eval::EvalReport& r, const std::string& prefix) {
-  const json all = r.to_json();
-  for (const auto& cell : all["pooled"]) {
+void metrics_of(RunContext& ctx, std::int64_t step, const eval::EvalReport& r,
+                const std::string& prefix) {
+  for (double level : r.levels()) {
+    const eval::EvalCell p = r.pooled(level);
     char name[96];
-    std::snprintf(name, sizeof name, "%spearson_occ%.1f", prefix.c_str(), cell["occlusion"].get<double>());
-    if (cell["pearson"].is_number()) ctx.metric(step, name, cell["pearson"].get<double>());
-    std::snprintf(name, sizeof name, "%smae_occ%.1f", prefix.c_str(), cell["occlusion"].get<double>());
-    if (cell["mae_rad"].is_number()) ctx.metric(step, name, cell["mae_rad"].get<double>());
+    std::snprintf(name, sizeof name, "%spearson_occ%.1f", prefix.c_str(), level);
+    if (std::isfinite(p.pearson)) ctx.metric(step, name, p.pearson);
+    std::snprintf(name, sizeof name, "%smae_occ%.1f", prefix.c_str(), level);
+    if (std::isfinite(p.mae)) ctx.metric(step, name, p.mae);
   }
 }
 
+/// The evaluation's files as artifacts, its PNG plots also as snapshots.
 void publish_plots(RunContext& ctx, const std::vector<std::string>& files, std::int64_t step) {
   for (const auto& f : files) {
-    ctx.artifact(f);
-    if (f.size() > 4 && f.substr(f.size() - 4) == ".png") {
-      Snapshot s;
-      s.kind = Snapshot::Kind::kPlot;
-      s.name = f.substr(0, f.size() - 4);
-      s.step = step;
-      s.mime = "image/png";
-      s.bytes = read_file(ctx.artifacts_dir() / f);
-      ctx.snapshot(s);
-    }
+    if (f.size() > 4 && f.substr(f.size() - 4) == ".png")
+      publish_image(ctx, Snapshot::Kind::kPlot, f, read_file(ctx.artifacts_dir() / f), step);
+    else
+      ctx.artifact(f);
   }
 }
 
@@ -142,6 +146,58 @@ void run_encoder_eval(const EncoderEvalJobConfig& cfg, RunContext& ctx) {
   ctx.progress(1.0, "done");
 }
 
+void run_encoder_finetune(const EncoderFinetuneConfig& cfg, RunContext& ctx) {
+  nn::set_torch_threads(cfg.threads);
+  nn::PointNet2Encoder model = learn::load_encoder(cfg.checkpoint);
+  const nn::EncoderConfig arch = model->config();
+  learn::RenderedPairs::Settings ps;
+  ps.num_points = arch.num_points;
+  ps.pairs_per_epoch = cfg.pairs_per_epoch;
+  ps.batch_pairs = cfg.batch_pairs;
+  ps.holdout_fraction = cfg.holdout_fraction;
+  ps.eval_pairs = cfg.eval_pairs;
+  ps.seed = cfg.seed;
+  auto pairs = std::make_unique<learn::RenderedPairs>(read_rendered_dataset(cfg.dataset), ps);
+  learn::RenderedPairs& data = *pairs;
+  if (data.skipped())
+    ctx.log("skipped " + std::to_string(data.skipped()) + " samples with no visible point");
+
+  // The trainer's loop on rendered pairs: Adam without weight decay, warm-up over
+  // cfg.warmup_steps steps then cosine to 0, a loss point per step.
+  learn::EncoderTrainConfig tc;
+  tc.encoder = arch;
+  tc.epochs = cfg.epochs;
+  tc.batch_size = cfg.batch_pairs;
+  tc.optimizer.lr = cfg.lr;
+  tc.optimizer.weight_decay = 0;
+  tc.optimizer.warmup_epochs = static_cast<double>(cfg.warmup_steps) / data.steps_per_epoch();
+  tc.optimizer.min_lr = 0;
+  tc.seed = cfg.seed;
+  tc.threads = cfg.threads;
+  tc.log_every_steps = 1;
+  ctx.progress(0.0, "evaluating before fine-tuning");
+  const double before = data.heldout_pearson(model);
+  ctx.metric(0, "heldout_pearson", before);
+  ctx.log("held-out rendered pairs: pearson before = " + std::to_string(before));
+  learn::EncoderTrainer trainer(tc, model, std::move(pairs));
+  if (!trainer.train(ctx)) return;  // stopped: the checkpoint is written, the job ends cancelled
+
+  const double after = data.heldout_pearson(model);
+  ctx.metric(trainer.global_step(), "heldout_pearson", after);
+  learn::save_checkpoint(ctx.artifacts_dir() / "encoder.pt", *model, nullptr,
+                         json{{"format", "reorient.encoder/1"},
+                              {"encoder", config::to_json(arch)},
+                              {"finetuned_from", cfg.checkpoint},
+                              {"dataset", cfg.dataset}});
+  ctx.artifact("encoder.pt");
+  json summary = json::object();
+  summary["heldout_pairs"] = data.heldout_pairs();
+  summary["pearson_before"] = before;
+  summary["pearson_after"] = after;
+  summary["steps"] = trainer.global_step();
+  ctx.summary(summary);
+}
+
 void register_encoder_kinds(JobRegistry* r) {
   r->add<EncoderTrainJobConfig>(
       "encoder.train",
@@ -151,6 +207,10 @@ void register_encoder_kinds(JobRegistry* r) {
       "encoder.eval",
       "Evaluate an encoder checkpoint: latent distance vs geodesic angle per object and occlusion",
       run_encoder_eval);
+  r->add<EncoderFinetuneConfig>(
+      "encoder.finetune",
+      "Fine-tune an encoder checkpoint on rendered clouds; held-out correlation before/after",
+      run_encoder_finetune);
 }
 
 }  // namespace reorient

@@ -1,5 +1,8 @@
-// Job kinds of the encoder: `encoder.train` (metric training + final evaluation) and
-// `encoder.eval` (evaluation of a checkpoint).
+// Job kinds of the encoder: `encoder.train` (metric training + final evaluation),
+// `encoder.eval` (evaluation of a checkpoint) and `encoder.finetune` (an encoder checkpoint
+// trained further on pairs of rendered clouds of the same object, engine/learn/rendered_pairs.h:
+// the same loop as encoder.train, with Adam, linear warm-up + cosine to 0; the Pearson
+// correlation of latent distance vs geodesic angle on held-out rendered pairs before and after).
 #pragma once
 
 #include "engine/eval/encoder_eval.h"
@@ -62,8 +65,41 @@ struct EncoderEvalJobConfig {
   void validate(const std::string& path) const;
 };
 
+struct EncoderFinetuneConfig {
+  std::string checkpoint;
+  std::string dataset;
+  int epochs = 4;
+  int pairs_per_epoch = 256;
+  int batch_pairs = 8;
+  double lr = 1e-3;
+  int warmup_steps = 4;
+  double holdout_fraction = 0.25;
+  int eval_pairs = 128;
+  std::uint64_t seed = 0;
+  int threads = 0;
+
+  template <class V>
+  void visit(V& v) {
+    v("checkpoint", checkpoint, "encoder checkpoint (.pt written by encoder.train)",
+      Rule().non_empty());
+    v("dataset", dataset, "rendered_clouds.bin written by dataset.render", Rule().non_empty());
+    v("epochs", epochs, "epochs over the training pairs", Rule().ge(1));
+    v("pairs_per_epoch", pairs_per_epoch, "pairs of the same object per epoch", Rule().ge(1));
+    v("batch_pairs", batch_pairs, "pairs per optimiser step", Rule().ge(1));
+    v("lr", lr, "Adam learning rate (no weight decay)", Rule().gt(0));
+    v("warmup_steps", warmup_steps, "linear warm-up steps before cosine annealing", Rule().ge(0));
+    v("holdout_fraction", holdout_fraction, "samples per object held out for evaluation",
+      Rule().gt(0).lt(1));
+    v("eval_pairs", eval_pairs, "held-out pairs of the before/after evaluation", Rule().ge(4));
+    v("seed", seed, "random seed");
+    v("threads", threads, "torch threads (0 = all cores)", Rule().ge(0));
+  }
+};
+
 void run_encoder_train(const EncoderTrainJobConfig& config, RunContext& ctx);
 void run_encoder_eval(const EncoderEvalJobConfig& config, RunContext& ctx);
+
+void run_encoder_finetune(const EncoderFinetuneConfig& config, RunContext& ctx);
 
 void register_encoder_kinds(JobRegistry* registry);
 

@@ -1,11 +1,11 @@
 #include "engine/nn/threads.h"
 #include "engine/learn/encoder_trainer.h"
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 
 #include "engine/core/error.h"
+#include "engine/core/timer.h"
 #include "engine/geometry/cloud_codec.h"
 #include "engine/learn/checkpoint.h"
 #include "engine/learn/schedule.h"
@@ -61,13 +61,75 @@ std::string snapshot_bytes(const PairBatch& batch) {
   return encode_clouds({&a, &bb});
 }
 
+/// Pairs sampled from the objects' meshes, the occlusion curriculum deciding each epoch's
+/// occlusion probability (the file comment of encoder_trainer.h: deterministic per step).
+class MeshPairs : public PairSource {
+ public:
+  MeshPairs(const EncoderTrainConfig& config, const std::vector<ObjectModel>& objects)
+      : config_(config),
+        sampler_(pointers(objects), config.architecture().num_points, config.angle_bins,
+                 config.occlusion, config.augment) {}
+
+  std::int64_t steps_per_epoch() const override {
+    const std::int64_t pairs =
+        static_cast<std::int64_t>(sampler_.num_objects()) * config_.pairs_per_object;
+    return (pairs + config_.batch_size - 1) / config_.batch_size;
+  }
+
+  PairBatch batch(int epoch, std::int64_t step) override {
+    const auto& plan = plan_for(epoch);
+    const std::size_t begin = static_cast<std::size_t>(step) * config_.batch_size;
+    const std::size_t end =
+        std::min(plan.size(), begin + static_cast<std::size_t>(config_.batch_size));
+    // Stream of this epoch's pairs: distinct from the plan's stream.
+    const Rng base =
+        Rng(config_.seed ^ 0x5851f42d4c957f2dULL).split(static_cast<std::uint64_t>(epoch));
+    return sampler_.make_batch(plan, begin, end, base);
+  }
+
+  void begin_epoch(int epoch, std::int64_t global_step, RunContext& ctx) override {
+    ctx.metric(global_step, "occlusion_stage", curriculum_stage(config_, epoch));
+    ctx.metric(global_step, "occlusion_probability", occlusion_probability(config_, epoch));
+  }
+
+  std::string epoch_label(int epoch) const override {
+    return "stage " + std::to_string(curriculum_stage(config_, epoch));
+  }
+
+  static int curriculum_stage(const EncoderTrainConfig& c, int epoch) {
+    const int n = static_cast<int>(c.curriculum.probabilities.size());
+    return std::min(n - 1, epoch / c.curriculum.stage_epochs);
+  }
+  static double occlusion_probability(const EncoderTrainConfig& c, int epoch) {
+    return c.curriculum.probabilities[curriculum_stage(c, epoch)];
+  }
+
+  const PairSampler& sampler() const { return sampler_; }
+
+ private:
+  const std::vector<PairPlan>& plan_for(int epoch) {
+    if (plan_epoch_ != epoch) {
+      Rng rng = Rng(config_.seed).split(static_cast<std::uint64_t>(epoch));
+      plan_ = sampler_.epoch_plan(config_.pairs_per_object, occlusion_probability(config_, epoch),
+                                  rng);
+      plan_epoch_ = epoch;
+    }
+    return plan_;
+  }
+
+  EncoderTrainConfig config_;
+  PairSampler sampler_;
+  int plan_epoch_ = -1;
+  std::vector<PairPlan> plan_;
+};
+
 }  // namespace
 
 EncoderTrainer::EncoderTrainer(const EncoderTrainConfig& config, std::vector<ObjectModel> objects)
-    : config_(config),
-      objects_(std::move(objects)),
-      sampler_(pointers(objects_), config.architecture().num_points, config.angle_bins,
-               config.occlusion, config.augment) {
+    : config_(config), objects_(std::move(objects)) {
+  auto mesh_pairs = std::make_unique<MeshPairs>(config_, objects_);
+  sampler_ = &mesh_pairs->sampler();
+  source_ = std::move(mesh_pairs);
   nn::set_torch_threads(config_.threads);
   torch::manual_seed(config_.seed);
   model_ = nn::PointNet2Encoder(config_.architecture(), "config.encoder");
@@ -77,47 +139,45 @@ EncoderTrainer::EncoderTrainer(const EncoderTrainConfig& config, std::vector<Obj
       torch::optim::AdamOptions(config_.optimizer.lr).weight_decay(config_.optimizer.weight_decay));
 }
 
-std::int64_t EncoderTrainer::steps_per_epoch() const {
-  const std::int64_t pairs = static_cast<std::int64_t>(sampler_.num_objects()) * config_.pairs_per_object;
-  return (pairs + config_.batch_size - 1) / config_.batch_size;
+EncoderTrainer::EncoderTrainer(const EncoderTrainConfig& config, nn::PointNet2Encoder model,
+                               std::unique_ptr<PairSource> source)
+    : config_(config), source_(std::move(source)), model_(std::move(model)) {
+  nn::set_torch_threads(config_.threads);
+  optimizer_ = std::make_unique<torch::optim::Adam>(
+      model_->parameters(),
+      torch::optim::AdamOptions(config_.optimizer.lr).weight_decay(config_.optimizer.weight_decay));
 }
 
+EncoderTrainer::~EncoderTrainer() = default;
+
+const PairSampler& EncoderTrainer::sampler() const {
+  if (!sampler_) throw std::logic_error("EncoderTrainer::sampler: this trainer has no mesh pairs");
+  return *sampler_;
+}
+
+std::int64_t EncoderTrainer::steps_per_epoch() const { return source_->steps_per_epoch(); }
+
 int EncoderTrainer::curriculum_stage(int epoch) const {
-  const int n = static_cast<int>(config_.curriculum.probabilities.size());
-  return std::min(n - 1, epoch / config_.curriculum.stage_epochs);
+  return MeshPairs::curriculum_stage(config_, epoch);
 }
 
 double EncoderTrainer::occlusion_probability(int epoch) const {
-  return config_.curriculum.probabilities[curriculum_stage(epoch)];
+  return MeshPairs::occlusion_probability(config_, epoch);
 }
 
 double EncoderTrainer::learning_rate(std::int64_t step) const {
   const std::int64_t total = steps_per_epoch() * config_.epochs;
-  const auto warmup = static_cast<std::int64_t>(std::llround(config_.optimizer.warmup_epochs * steps_per_epoch()));
+  const auto warmup = static_cast<std::int64_t>(
+      std::llround(config_.optimizer.warmup_epochs * steps_per_epoch()));
   return warmup_cosine_lr(step, total, warmup, config_.optimizer.lr, config_.optimizer.min_lr);
 }
 
-const std::vector<PairPlan>& EncoderTrainer::plan_for(int epoch) {
-  if (plan_epoch_ != epoch) {
-    Rng rng = Rng(config_.seed).split(static_cast<std::uint64_t>(epoch));
-    plan_ = sampler_.epoch_plan(config_.pairs_per_object, occlusion_probability(epoch), rng);
-    plan_epoch_ = epoch;
-  }
-  return plan_;
-}
-
 double EncoderTrainer::train_step(int epoch, std::int64_t step_in_epoch) {
-  const auto& plan = plan_for(epoch);
-  const std::size_t begin = static_cast<std::size_t>(step_in_epoch) * config_.batch_size;
-  const std::size_t end = std::min(plan.size(), begin + static_cast<std::size_t>(config_.batch_size));
-  // Stream of this epoch's pairs: distinct from the plan's stream.
-  const Rng base = Rng(config_.seed ^ 0x5851f42d4c957f2dULL).split(static_cast<std::uint64_t>(epoch));
-  last_batch_ = sampler_.make_batch(plan, begin, end, base);
+  last_batch_ = source_->batch(epoch, step_in_epoch);
+  const auto n = last_batch_.angle.size(0);
 
   const double lr = learning_rate(global_step_);
   set_learning_rate(*optimizer_, lr);
-
-  const auto n = static_cast<std::int64_t>(end - begin);
   const auto z = model_->forward(torch::cat({last_batch_.clouds1, last_batch_.clouds2}, 0));
   const auto loss = nn::metric_loss(z.slice(0, 0, n), z.slice(0, n, 2 * n), last_batch_.angle);
   const double value = loss.item<double>();
@@ -155,16 +215,15 @@ void EncoderTrainer::resume(const std::filesystem::path& checkpoint) {
 }
 
 bool EncoderTrainer::train(RunContext& ctx, const std::function<void(const EpochEnd&)>& on_epoch_end) {
-  using clock = std::chrono::steady_clock;
   const auto ckpt = ctx.artifacts_dir() / "checkpoints" / "latest.pt";
   const std::int64_t spe = steps_per_epoch();
   const std::int64_t total = spe * config_.epochs;
-  auto last_log = clock::now();
+  Stopwatch since_log;
   std::int64_t pairs_since_log = 0;
+  model_->train();
   for (; epoch_ < config_.epochs; ++epoch_, step_in_epoch_ = 0) {
-    const int stage = curriculum_stage(epoch_);
-    ctx.metric(global_step_, "occlusion_stage", stage);
-    ctx.metric(global_step_, "occlusion_probability", occlusion_probability(epoch_));
+    source_->begin_epoch(epoch_, global_step_, ctx);
+    const std::string label = source_->epoch_label(epoch_);
     double epoch_loss = 0;
     std::int64_t epoch_steps = 0;
     for (; step_in_epoch_ < spe; ++step_in_epoch_) {
@@ -181,11 +240,10 @@ bool EncoderTrainer::train(RunContext& ctx, const std::function<void(const Epoch
       ++epoch_steps;
       pairs_since_log += last_batch_.angle.size(0);
       if (global_step_ % config_.log_every_steps == 0) {
-        const double dt = std::chrono::duration<double>(clock::now() - last_log).count();
+        const double dt = since_log.lap();
         ctx.metric(global_step_, "loss", loss);
         ctx.metric(global_step_, "lr", lr);
         if (dt > 0) ctx.metric(global_step_, "pairs_per_s", pairs_since_log / dt);
-        last_log = clock::now();
         pairs_since_log = 0;
       }
       if (config_.snapshot_every_steps > 0 && global_step_ % config_.snapshot_every_steps == 1) {
@@ -203,9 +261,9 @@ bool EncoderTrainer::train(RunContext& ctx, const std::function<void(const Epoch
         --step_in_epoch_;
         ctx.artifact("checkpoints/latest.pt");
       }
-      char msg[128];
-      std::snprintf(msg, sizeof msg, "epoch %d/%d stage %d loss %.4f", epoch_ + 1, config_.epochs,
-                    stage, loss);
+      char msg[160];
+      std::snprintf(msg, sizeof msg, "epoch %d/%d%s%s loss %.4f", epoch_ + 1, config_.epochs,
+                    label.empty() ? "" : " ", label.c_str(), loss);
       ctx.progress(static_cast<double>(global_step_) / total, msg);
     }
     const double mean_loss = epoch_steps ? epoch_loss / epoch_steps : NAN;

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -101,6 +102,22 @@ struct EncoderTrainConfig {
   nn::EncoderConfig architecture() const;
 };
 
+/// Where the training loop's pairs come from: one loop, two data sources (clouds sampled from
+/// the objects' meshes under the occlusion curriculum, built by the trainer from its config, and
+/// rendered clouds, engine/learn/rendered_pairs.h).
+class PairSource {
+ public:
+  virtual ~PairSource() = default;
+  virtual std::int64_t steps_per_epoch() const = 0;
+  /// Batch `step` of `epoch`. The trainer asks for an epoch's batches in order (from step 0, or
+  /// from where a resumed run stopped).
+  virtual PairBatch batch(int epoch, std::int64_t step) = 0;
+  /// Called when an epoch starts (the curriculum reports its stage as metrics at global_step).
+  virtual void begin_epoch(int epoch, std::int64_t global_step, RunContext& ctx) {}
+  /// An epoch's label in progress messages ("stage 2"; empty for none).
+  virtual std::string epoch_label(int epoch) const { return {}; }
+};
+
 /// The objects of a config: library objects then loaded meshes (warnings go to `warnings`).
 std::vector<ObjectModel> load_training_objects(const EncoderTrainConfig& config,
                                                std::vector<std::string>* warnings);
@@ -114,7 +131,15 @@ struct EpochEnd {
 
 class EncoderTrainer {
  public:
+  /// A new encoder (config.architecture(), initialised from config.seed) on pairs sampled from
+  /// `objects` with the config's curriculum, occlusion and augmentation.
   EncoderTrainer(const EncoderTrainConfig& config, std::vector<ObjectModel> objects);
+  /// `model` (e.g. a trained encoder to fine-tune) on the pairs of `source`. Of `config` this
+  /// reads epochs, batch_size (for the learning-rate schedule only), optimizer, seed, threads and
+  /// the logging, snapshot and checkpoint intervals.
+  EncoderTrainer(const EncoderTrainConfig& config, nn::PointNet2Encoder model,
+                 std::unique_ptr<PairSource> source);
+  ~EncoderTrainer();
 
   /// Continue from a checkpoint written by this trainer (same config).
   void resume(const std::filesystem::path& checkpoint);
@@ -131,7 +156,8 @@ class EncoderTrainer {
   void save(const std::filesystem::path& path) const;
 
   nn::PointNet2Encoder& model() { return model_; }
-  const PairSampler& sampler() const { return sampler_; }
+  /// The sampler of the mesh pairs; throws std::logic_error for a trainer built on another source.
+  const PairSampler& sampler() const;
   int epoch() const { return epoch_; }
   std::int64_t step_in_epoch() const { return step_in_epoch_; }
   std::int64_t global_step() const { return global_step_; }
@@ -141,18 +167,15 @@ class EncoderTrainer {
   double learning_rate(std::int64_t global_step) const;
 
  private:
-  const std::vector<PairPlan>& plan_for(int epoch);
-
   EncoderTrainConfig config_;
   std::vector<ObjectModel> objects_;
-  PairSampler sampler_;
+  std::unique_ptr<PairSource> source_;
+  const PairSampler* sampler_ = nullptr;  ///< the mesh pairs' sampler (null for other sources)
   nn::PointNet2Encoder model_{nullptr};
   std::unique_ptr<torch::optim::Adam> optimizer_;
   int epoch_ = 0;
   std::int64_t step_in_epoch_ = 0;
   std::int64_t global_step_ = 0;
-  int plan_epoch_ = -1;
-  std::vector<PairPlan> plan_;
   PairBatch last_batch_;
 };
 

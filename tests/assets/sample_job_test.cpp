@@ -16,6 +16,7 @@
 #include "engine/core/error.h"
 #include "engine/geometry/ply.h"
 #include "engine/geometry/so3.h"
+#include "tests/memory_context.h"
 
 namespace reorient {
 namespace {
@@ -23,33 +24,14 @@ namespace {
 namespace fs = std::filesystem;
 
 // A RunContext that records everything and writes artifacts into a temporary directory.
-class FakeContext : public RunContext {
+/// A scratch context per test, removed afterwards; artifacts under root()/artifacts.
+class FakeContext : public test::MemoryContext {
  public:
-  explicit FakeContext(const std::string& tag) {
-    dir_ =
-        fs::temp_directory_path() / ("reorient_sample_" + tag + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_ / "artifacts");
-  }
-  ~FakeContext() override { fs::remove_all(dir_); }
-
-  void metric(std::int64_t, std::string_view, double) override {}
-  void progress(double fraction, std::string_view) override { progress_.push_back(fraction); }
-  void log(std::string_view line) override { logs_.emplace_back(line); }
-  void snapshot(const Snapshot& snap) override { snapshots_.push_back(snap); }
-  void artifact(const std::string& relative) override { artifacts_.push_back(relative); }
-  void summary(const json& figures) override { summary_ = figures; }
-  bool should_stop() const override { return false; }
-  fs::path artifacts_dir() const override { return dir_ / "artifacts"; }
-
-  fs::path root() const { return dir_; }
-  std::vector<double> progress_;
-  std::vector<std::string> logs_, artifacts_;
-  std::vector<Snapshot> snapshots_;
-  json summary_;
-
- private:
-  fs::path dir_;
+  explicit FakeContext(const std::string& tag)
+      : test::MemoryContext(fs::temp_directory_path() / ("reorient_sample_" + tag + "_" +
+                                                         std::to_string(::getpid())),
+                            "artifacts") {}
+  ~FakeContext() override { fs::remove_all(root()); }
 };
 
 AssetsSampleConfig small_config() {
@@ -69,20 +51,20 @@ TEST(AssetsSample, WritesThePlyThePreviewAndTheSummary) {
   ASSERT_FALSE(png.empty());
   EXPECT_EQ(png.cols, 128);
   EXPECT_EQ(png.rows, 128);
-  EXPECT_EQ(ctx.artifacts_, (std::vector<std::string>{"cloud.ply", "preview.png"}));
+  EXPECT_EQ(ctx.artifacts, (std::vector<std::string>{"cloud.ply", "preview.png"}));
 
-  ASSERT_EQ(ctx.snapshots_.size(), 1u);
-  const Snapshot& snap = ctx.snapshots_[0];
+  ASSERT_EQ(ctx.snapshots.size(), 1u);
+  const Snapshot& snap = ctx.snapshots[0];
   EXPECT_EQ(snap.kind, Snapshot::Kind::kFrame);
   EXPECT_EQ(snap.mime, "image/png");
   std::ifstream in(ctx.artifacts_dir() / "preview.png", std::ios::binary);
   EXPECT_EQ(snap.bytes, std::string(std::istreambuf_iterator<char>(in), {}));
 
-  ASSERT_FALSE(ctx.progress_.empty());
-  EXPECT_TRUE(std::is_sorted(ctx.progress_.begin(), ctx.progress_.end()));
-  EXPECT_EQ(ctx.progress_.back(), 1.0);
+  ASSERT_FALSE(ctx.progress_values.empty());
+  EXPECT_TRUE(std::is_sorted(ctx.progress_values.begin(), ctx.progress_values.end()));
+  EXPECT_EQ(ctx.progress_values.back(), 1.0);
 
-  const json& s = ctx.summary_;
+  const json& s = ctx.summary_json;
   EXPECT_EQ(s.at("object"), "rubiks_cube");
   EXPECT_EQ(s.at("num_points"), 300);
   const double h = std::sqrt(0.5);
@@ -129,7 +111,7 @@ TEST(AssetsSample, RandomOrientationFollowsTheSeed) {
     cfg.orientation.reset();
     cfg.seed = seed;
     run_assets_sample(cfg, ctx);
-    return ctx.summary_.at("orientation_wxyz");
+    return ctx.summary_json.at("orientation_wxyz");
   };
   EXPECT_EQ(orientation(4), orientation(4));
   EXPECT_NE(orientation(4), orientation(5));
@@ -164,8 +146,8 @@ TEST(AssetsSample, SamplesAMeshFileAndReportsLoadFailures) {
   AssetsSampleConfig cfg = small_config();
   cfg.mesh_path = (folder / "t.obj").string();
   run_assets_sample(cfg, ctx);
-  EXPECT_EQ(ctx.summary_.at("object"), "tetra");
-  EXPECT_EQ(ctx.summary_.at("mesh_faces"), 4);
+  EXPECT_EQ(ctx.summary_json.at("object"), "tetra");
+  EXPECT_EQ(ctx.summary_json.at("mesh_faces"), 4);
   EXPECT_EQ(read_ply(ctx.artifacts_dir() / "cloud.ply").size(), 300u);
 
   cfg.mesh_path = (folder / "missing.obj").string();

@@ -3,48 +3,20 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include "engine/eval/encoder_eval.h"
 #include "engine/learn/checkpoint.h"
+#include "engine/learn/rendered_pairs.h"
+#include "tests/memory_context.h"
 
 namespace reorient::learn {
 namespace {
 
 namespace fs = std::filesystem;
-
-/// A RunContext that keeps everything in memory (artifacts in a temp dir).
-class MemoryContext : public RunContext {
- public:
-  explicit MemoryContext(fs::path dir) : dir_(std::move(dir)) { fs::create_directories(dir_); }
-  void metric(std::int64_t step, std::string_view name, double value) override {
-    metrics.push_back({step, std::string(name), value});
-  }
-  void progress(double, std::string_view) override {}
-  void log(std::string_view) override {}
-  void snapshot(const Snapshot& s) override { snapshots.push_back(s); }
-  void artifact(const std::string&) override {}
-  void summary(const json&) override {}
-  bool should_stop() const override { return stop_after >= 0 && steps_seen() >= stop_after; }
-  fs::path artifacts_dir() const override { return dir_; }
-  std::int64_t steps_seen() const {
-    std::int64_t n = 0;
-    for (const auto& m : metrics) n += m.name == "loss";
-    return n;
-  }
-  struct M {
-    std::int64_t step;
-    std::string name;
-    double value;
-  };
-  std::vector<M> metrics;
-  std::vector<Snapshot> snapshots;
-  std::int64_t stop_after = -1;
-
- private:
-  fs::path dir_;
-};
+using test::MemoryContext;
 
 /// A tiny encoder and schedule: seconds on 2 cores.
 EncoderTrainConfig tiny_config() {
@@ -154,7 +126,7 @@ TEST(EncoderTrainer, ResumedCheckpointGivesTheSameNextLoss) {
   // Stop mid-epoch after 7 steps (checkpoint written), resume in a fresh trainer.
   EncoderTrainer a(c, objects_of(c));
   MemoryContext actx(temp("stop"));
-  actx.stop_after = 7;
+  actx.stop = [](const MemoryContext& c) { return c.series("loss").size() >= 7; };
   ASSERT_FALSE(a.train(actx));
   EncoderTrainer b(c, objects_of(c));
   b.resume(actx.artifacts_dir() / "checkpoints/latest.pt");
@@ -201,6 +173,87 @@ TEST(EncoderTrainConfig, InvalidConfigsNameTheField) {
   EXPECT_EQ(field(R"({"occlusion":{"min_fraction":0.5,"max_fraction":0.1}})"), "config.occlusion.max_fraction");
   EXPECT_EQ(field(R"({"batch_size":0})"), "config.batch_size");
   EXPECT_EQ(field(R"({"encoder":{"stages":[{"mlp":[7,16]}]}})").rfind("config.encoder.stages[0].mlp", 0), 0u);
+}
+
+/// Two objects with `per_object` samples each (the first of each with no visible point).
+RenderedDataset small_dataset(int per_object) {
+  RenderedDataset d;
+  d.objects = {"pear", "rubiks_cube"};
+  d.num_points = 48;
+  Rng rng(5);
+  for (int o = 0; o < 2; ++o)
+    for (int i = 0; i < per_object; ++i) {
+      RenderedSample s;
+      s.object = o;
+      s.visible = i == 0 ? 0 : 40;
+      s.orientation = so3::random_uniform(rng);
+      s.cloud = PointCloud(48);
+      for (float& v : s.cloud.values()) v = static_cast<float>(rng.uniform(-0.05, 0.05));
+      s.mask.assign(48, 0);
+      for (std::size_t k = 0; k < s.visible; ++k) s.mask[k] = 1;
+      d.samples.push_back(s);
+    }
+  return d;
+}
+
+TEST(RenderedPairs, SplitsAndBatchesPairsOfOneObjectDeterministically) {
+  RenderedPairs::Settings st;
+  st.num_points = 32;
+  st.pairs_per_epoch = 10;
+  st.batch_pairs = 4;
+  st.holdout_fraction = 0.25;
+  st.eval_pairs = 6;
+  st.seed = 3;
+  RenderedPairs a(small_dataset(13), st), b(small_dataset(13), st);
+  EXPECT_EQ(a.skipped(), 2u);
+  EXPECT_EQ(a.heldout_pairs(), 6u);
+  EXPECT_EQ(a.steps_per_epoch(), 3);
+  const RenderedDataset data = small_dataset(13);
+  for (int step = 0; step < 3; ++step) {
+    const PairBatch x = a.batch(0, step), y = b.batch(0, step);
+    const long n = step < 2 ? 4 : 2;  // 10 pairs in batches of 4
+    ASSERT_EQ(x.clouds1.sizes(), (std::vector<std::int64_t>{n, 32, 6}));
+    ASSERT_EQ(x.clouds2.sizes(), x.clouds1.sizes());
+    ASSERT_EQ(x.angle.size(0), n);
+    EXPECT_TRUE(torch::equal(x.clouds1, y.clouds1));
+    EXPECT_TRUE(torch::equal(x.angle, y.angle));
+    for (long i = 0; i < n; ++i) {
+      const float angle = x.angle[i].item<float>();
+      EXPECT_GE(angle, 0.f);
+      EXPECT_LE(angle, static_cast<float>(M_PI) + 1e-5f);
+      // Every row is one of the sample's visible rows (no padding leaks in).
+      EXPECT_LT(x.clouds1[i].abs().max().item<float>(), 0.05f + 1e-6f);
+    }
+  }
+  // No object with two usable samples: a clear error.
+  EXPECT_THROW(RenderedPairs(small_dataset(2), st), RunError);
+}
+
+TEST(RenderedPairs, TrainsAnEncoderThroughTheTrainersLoop) {
+  RenderedPairs::Settings st;
+  st.num_points = 128;
+  st.pairs_per_epoch = 32;
+  st.batch_pairs = 8;
+  st.eval_pairs = 16;
+  auto pairs = std::make_unique<RenderedPairs>(small_dataset(12), st);
+  RenderedPairs& data = *pairs;
+  auto c = tiny_config();
+  c.epochs = 2;
+  c.batch_size = 8;
+  torch::manual_seed(1);
+  nn::PointNet2Encoder model(*c.encoder);
+  const double before = data.heldout_pearson(model);
+  EXPECT_EQ(before, data.heldout_pearson(model));  // the same held-out clouds every time
+  EncoderTrainer t(c, model, std::move(pairs));
+  EXPECT_THROW(t.sampler(), std::logic_error);
+  EXPECT_EQ(t.steps_per_epoch(), 4);
+  MemoryContext ctx(temp("rendered"));
+  ASSERT_TRUE(t.train(ctx));
+  EXPECT_EQ(t.global_step(), 8);
+  EXPECT_EQ(ctx.series("loss").size(), 8u);
+  EXPECT_FALSE(ctx.has_metric("occlusion_stage"));  // the curriculum is the mesh pairs'
+  EXPECT_TRUE(fs::exists(ctx.artifacts_dir() / "checkpoints/latest.pt"));
+  EXPECT_TRUE(std::isfinite(data.heldout_pearson(model)));
 }
 
 TEST(Checkpoint, ExportedStateDictIsAPickledDict) {

@@ -1,4 +1,4 @@
-// dataset.render and encoder.finetune end to end on tiny settings, and the dataset file format.
+// dataset.render and encoder.finetune end to end on tiny settings.
 #include "engine/jobs/render_jobs.h"
 
 #include <gtest/gtest.h>
@@ -9,80 +9,23 @@
 
 #include "engine/core/error.h"
 #include "engine/core/fs.h"
+#include "engine/jobs/encoder_jobs.h"
 #include "engine/jobs/registry.h"
 #include "engine/learn/checkpoint.h"
 #include "engine/nn/encoder.h"
+#include "tests/memory_context.h"
 
 namespace reorient {
 namespace {
 
 namespace fs = std::filesystem;
-
-class MemoryContext : public RunContext {
- public:
-  explicit MemoryContext(fs::path dir) : dir_(std::move(dir)) { fs::create_directories(dir_); }
-  void metric(std::int64_t, std::string_view name, double value) override {
-    metrics.emplace_back(std::string(name), value);
-  }
-  void progress(double, std::string_view) override {}
-  void log(std::string_view) override {}
-  void snapshot(const Snapshot& s) override { snapshots.push_back(s); }
-  void artifact(const std::string& p) override { artifacts.push_back(p); }
-  void summary(const json& s) override { summary_json = s; }
-  bool should_stop() const override { return false; }
-  fs::path artifacts_dir() const override { return dir_; }
-  std::vector<std::pair<std::string, double>> metrics;
-  std::vector<Snapshot> snapshots;
-  std::vector<std::string> artifacts;
-  json summary_json;
-
- private:
-  fs::path dir_;
-};
+using test::MemoryContext;
 
 fs::path temp_dir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / ("reorient_render_jobs_" + name + "_" +
                                                   std::to_string(::getpid()));
   fs::remove_all(d);
   return d;
-}
-
-TEST(RenderedDataset, RoundTripsAndRejectsBadFiles) {
-  RenderedDataset d;
-  d.objects = {"pear", "peach"};
-  d.num_points = 4;
-  Rng rng(1);
-  for (int i = 0; i < 3; ++i) {
-    RenderedSample s;
-    s.object = i % 2;
-    s.visible = static_cast<std::size_t>(i);
-    s.orientation = so3::random_uniform(rng);
-    s.position = {0.1f * i, 0, 0.5f};
-    s.cloud = PointCloud(4);
-    for (std::size_t k = 0; k < s.cloud.values().size(); ++k) s.cloud.values()[k] = 0.01f * k + i;
-    s.mask = {1, i > 1, 0, 0};
-    d.samples.push_back(s);
-  }
-  const fs::path dir = temp_dir("roundtrip");
-  fs::create_directories(dir);
-  write_rendered_dataset(dir / "d.bin", d);
-  const RenderedDataset r = read_rendered_dataset(dir / "d.bin");
-  ASSERT_EQ(r.samples.size(), 3u);
-  EXPECT_EQ(r.objects, d.objects);
-  for (int i = 0; i < 3; ++i) {
-    EXPECT_EQ(r.samples[i].object, d.samples[i].object);
-    EXPECT_EQ(r.samples[i].visible, d.samples[i].visible);
-    EXPECT_LT(so3::geodesic(r.samples[i].orientation, d.samples[i].orientation), 1e-12);
-    EXPECT_EQ(r.samples[i].cloud.values(), d.samples[i].cloud.values());
-    EXPECT_EQ(r.samples[i].mask, d.samples[i].mask);
-  }
-  std::string bytes = read_file(dir / "d.bin");
-  write_file_atomic(dir / "cut.bin", bytes.substr(0, bytes.size() - 3));
-  EXPECT_THROW(read_rendered_dataset(dir / "cut.bin"), RunError);
-  write_file_atomic(dir / "bad.bin", "XXXXXXXX" + bytes.substr(8));
-  EXPECT_THROW(read_rendered_dataset(dir / "bad.bin"), RunError);
-  EXPECT_THROW(read_rendered_dataset(dir / "missing.bin"), RunError);
-  fs::remove_all(dir);
 }
 
 TEST(RenderJobs, DatasetRenderThenFinetuneReportsCorrelationBeforeAndAfter) {
@@ -154,7 +97,7 @@ TEST(RenderJobs, DatasetRenderWithTheSimulatedHandKeepsOnlyObjectPoints) {
   dc.objects = {"rubiks_cube", "tuna_can"};
   dc.samples_per_object = 4;
   dc.batch_envs = 4;
-  dc.occluders.kind = "hand";
+  dc.occluders.kind = OccluderKind::kHand;
   dc.observation.num_points = 256;
   dc.viewer.width = 160;
   dc.viewer.height = 120;

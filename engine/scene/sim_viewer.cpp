@@ -1,4 +1,4 @@
-#include "engine/jobs/sim_frames.h"
+#include "engine/scene/sim_viewer.h"
 
 #include <exception>
 #include <vector>

@@ -1,4 +1,4 @@
-#include "engine/jobs/hand_scenes.h"
+#include "engine/scene/hand_scenes.h"
 
 #include "engine/assets/shadow_hand.h"
 #include "engine/core/error.h"
