@@ -132,10 +132,11 @@ void list_jobs(App& app, const httplib::Request& req, httplib::Response& res) {
   store::JobFilter f;
   if (req.has_param("state")) {
     const std::string s = req.get_param_value("state");
-    f.state = store::parse_state(s);
+    f.state = find_enum<store::State>(s);
     if (!f.state)
-      throw ApiError(400, "unknown state \"" + s.substr(0, 40) + "\" (" + store::state_list() + ")",
-                     "state");
+      throw ApiError(
+          400, "unknown state \"" + s.substr(0, 40) + "\" (" + enum_name_join<store::State>() + ")",
+          "state");
   }
   if (req.has_param("kind")) {
     f.kind = req.get_param_value("kind");
@@ -181,7 +182,7 @@ void submit_job(App& app, const httplib::Request& req, httplib::Response& res) {
   res.set_header("Location", job_url(created.id));
   send_json(res,
             {{"id", created.id},
-             {"state", job ? store::state_name(job->state) : "queued"},
+             {"state", enum_name(job ? job->state : store::State::kQueued)},
              {"url", job_url(created.id)},
              {"created", created.created}},
             created.created ? 201 : 200);
@@ -212,7 +213,7 @@ void delete_job(App& app, const httplib::Request& req, httplib::Response& res) {
     case store::DeleteOutcome::kNotFound:
       throw ApiError(404, "no job " + std::to_string(id));
     case store::DeleteOutcome::kNotTerminal:
-      throw ApiError(409, "job " + std::to_string(id) + " is " + store::state_name(state) +
+      throw ApiError(409, "job " + std::to_string(id) + " is " + enum_name(state) +
                               "; only finished jobs can be deleted (cancel it first)");
     case store::DeleteOutcome::kDeleted:
       break;
@@ -230,8 +231,8 @@ void cancel_job(App& app, const httplib::Request& req, httplib::Response& res) {
     case store::CancelOutcome::kNotFound:
       throw ApiError(404, "no job " + std::to_string(id));
     case store::CancelOutcome::kTerminal:
-      throw ApiError(
-          409, "job " + std::to_string(id) + " already ended (" + store::state_name(state) + ")");
+      throw ApiError(409,
+                     "job " + std::to_string(id) + " already ended (" + enum_name(state) + ")");
     case store::CancelOutcome::kCancelledQueued:
       app.hub.notify();
       send_json(res, {{"id", id}, {"state", "cancelled"}});
@@ -258,7 +259,7 @@ void resume_job(App& app, const httplib::Request& req, httplib::Response& res) {
     case store::ResumeOutcome::kNotFound:
       throw ApiError(404, "no job " + std::to_string(id));
     case store::ResumeOutcome::kNotResumable:
-      throw ApiError(409, "job " + std::to_string(id) + " is " + store::state_name(state) +
+      throw ApiError(409, "job " + std::to_string(id) + " is " + enum_name(state) +
                               "; only interrupted, failed or cancelled jobs can be resumed");
     case store::ResumeOutcome::kQueued:
       break;

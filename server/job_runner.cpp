@@ -31,7 +31,7 @@ int run_job_process(std::int64_t job_id, const std::filesystem::path& data_dir) 
   }
   if (job->state != State::kRunning) {
     std::fprintf(stderr, "reorient: job %lld is %s; only the server starts jobs (POST /api/jobs)\n",
-                 static_cast<long long>(job_id), store::state_name(job->state));
+                 static_cast<long long>(job_id), enum_name(job->state));
     return 2;
   }
   db.set_pid(job_id, ::getpid());

@@ -84,7 +84,7 @@ Job read_job(const Stmt& s) {
   j.kind = s.text(1);
   j.name = s.text(2);
   j.spec_json = s.text(3);
-  j.state = parse_state(s.text(4)).value_or(State::kFailed);
+  j.state = find_enum<State>(s.text(4)).value_or(State::kFailed);
   j.created_at = s.f64(5);
   j.queued_at = s.f64(6);
   j.started_at = s.opt_f64(7);
@@ -119,34 +119,7 @@ json opt(const std::optional<T>& v) {
 
 }  // namespace
 
-const char* state_name(State s) {
-  switch (s) {
-    case State::kQueued:
-      return "queued";
-    case State::kRunning:
-      return "running";
-    case State::kSucceeded:
-      return "succeeded";
-    case State::kFailed:
-      return "failed";
-    case State::kCancelled:
-      return "cancelled";
-    case State::kInterrupted:
-      return "interrupted";
-  }
-  return "failed";
-}
-
-std::optional<State> parse_state(const std::string& s) {
-  for (State st : {State::kQueued, State::kRunning, State::kSucceeded, State::kFailed,
-                   State::kCancelled, State::kInterrupted})
-    if (s == state_name(st)) return st;
-  return std::nullopt;
-}
-
 bool is_terminal(State s) { return s != State::kQueued && s != State::kRunning; }
-
-std::string state_list() { return "queued, running, succeeded, failed, cancelled, interrupted"; }
 
 double now() {
   using namespace std::chrono;
@@ -171,7 +144,7 @@ std::string Job::to_json_text() const {
   field("id", id);
   field("kind", kind);
   field("name", name);
-  field("state", state_name(state));
+  field("state", enum_name(state));
   field("created_at", created_at);
   field("queued_at", queued_at);
   field("started_at", opt(started_at));
@@ -218,7 +191,7 @@ std::int64_t insert_metric(Db& db, std::int64_t job_id, std::int64_t step, const
 
 bool apply_finish(Db& db, std::int64_t job_id, std::initializer_list<State> from, const Finish& f) {
   std::string in;
-  for (State s : from) in += std::string(in.empty() ? "" : ", ") + "'" + state_name(s) + "'";
+  for (State s : from) in += std::string(in.empty() ? "" : ", ") + "'" + enum_name(s) + "'";
   auto s = db.prepare(
       "UPDATE jobs SET state = ?1, finished_at = ?2, error = COALESCE(?3, error), "
       "exit_status = COALESCE(?4, exit_status), signal = COALESCE(?5, signal), "
@@ -227,7 +200,7 @@ bool apply_finish(Db& db, std::int64_t job_id, std::initializer_list<State> from
       "eta_s = CASE WHEN ?1 = 'succeeded' THEN 0.0 ELSE NULL END "
       "WHERE id = ?8 AND state IN (" +
       in + ")");
-  s.bind(1, state_name(f.state)).bind(2, now()).bind(3, f.error).bind(4, f.exit_status);
+  s.bind(1, enum_name(f.state)).bind(2, now()).bind(3, f.error).bind(4, f.exit_status);
   s.bind(5, f.signal).bind(6, f.log_tail);
   if (f.summary)
     s.bind(7, f.summary->dump(-1, ' ', false, json::error_handler_t::replace));
@@ -236,7 +209,7 @@ bool apply_finish(Db& db, std::int64_t job_id, std::initializer_list<State> from
   s.bind(8, job_id);
   s.run();
   if (db.changes() != 1) return false;
-  json ev = {{"state", state_name(f.state)}};
+  json ev = {{"state", enum_name(f.state)}};
   if (f.error) ev["error"] = *f.error;
   if (f.exit_status) ev["exit_status"] = *f.exit_status;
   if (f.signal) ev["signal"] = *f.signal;
@@ -333,7 +306,7 @@ std::optional<State> Store::job_state(std::int64_t id) {
   auto s = c->prepare("SELECT state FROM jobs WHERE id = ?");
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
-  return parse_state(s.text(0));
+  return find_enum<State>(s.text(0));
 }
 
 std::vector<Job> Store::list_jobs(const JobFilter& f, std::int64_t* total) {
@@ -342,7 +315,7 @@ std::vector<Job> Store::list_jobs(const JobFilter& f, std::int64_t* total) {
   if (f.kind) where += " AND kind = ?2";
   auto c = conn();
   auto bind_filters = [&](Stmt& s) {
-    if (f.state) s.bind(1, state_name(*f.state));
+    if (f.state) s.bind(1, enum_name(*f.state));
     if (f.kind) s.bind(2, *f.kind);
   };
   if (total) {
@@ -373,7 +346,7 @@ std::vector<Job> Store::jobs_in_state(State st) {
   auto c = conn();
   auto s =
       c->prepare(std::string("SELECT ") + kJobColumns + " FROM jobs WHERE state = ? ORDER BY id");
-  s.bind(1, state_name(st));
+  s.bind(1, enum_name(st));
   std::vector<Job> out;
   while (s.step()) out.push_back(read_job(s));
   return out;

@@ -27,12 +27,14 @@ namespace reorient::store {
 
 namespace fs = std::filesystem;
 
+/// A job's state. The names (the API's "state" values, the jobs table's state column) are
+/// declared once, here: enum_name(s), find_enum<State>(name) and enum_name_join<State>()
+/// ("queued, running, ...") convert (engine/core/config.h).
 enum class State { kQueued, kRunning, kSucceeded, kFailed, kCancelled, kInterrupted };
-const char* state_name(State s);
-std::optional<State> parse_state(const std::string& s);
+REORIENT_ENUM_NAMES(State, {State::kQueued, "queued"}, {State::kRunning, "running"},
+                    {State::kSucceeded, "succeeded"}, {State::kFailed, "failed"},
+                    {State::kCancelled, "cancelled"}, {State::kInterrupted, "interrupted"})
 bool is_terminal(State s);
-/// "queued, running, ..." for error messages.
-std::string state_list();
 
 /// Seconds since the Unix epoch.
 double now();

@@ -113,7 +113,7 @@ bool StoreRunContext::should_stop() const {
 }
 
 bool StoreRunContext::finish(store::State state, const std::string& error, int exit_status) {
-  dir_.finish(store::state_name(state), error);
+  dir_.finish(enum_name(state), error);
   store::Finish f;
   f.state = state;
   if (!error.empty()) f.error = error;

@@ -74,6 +74,23 @@ TEST(Store, JobStateMachineAndIdempotency) {
   fs::remove_all(d);
 }
 
+TEST(Store, StateNamesRoundTrip) {
+  const std::vector<std::pair<State, std::string>> expected = {
+      {State::kQueued, "queued"},       {State::kRunning, "running"},
+      {State::kSucceeded, "succeeded"}, {State::kFailed, "failed"},
+      {State::kCancelled, "cancelled"}, {State::kInterrupted, "interrupted"}};
+  ASSERT_EQ(enum_names(State{}).size(), expected.size());
+  for (const auto& [state, name] : expected) {
+    EXPECT_EQ(enum_name(state), name);
+    EXPECT_EQ(find_enum<State>(name), state) << name;
+    EXPECT_EQ(store::is_terminal(state), state != State::kQueued && state != State::kRunning);
+  }
+  EXPECT_FALSE(find_enum<State>("Queued"));
+  EXPECT_FALSE(find_enum<State>(""));
+  // What GET /api/jobs?state=bogus lists.
+  EXPECT_EQ(enum_name_join<State>(), "queued, running, succeeded, failed, cancelled, interrupted");
+}
+
 TEST(Store, JobWriterCommitsThousandsOfMetricsPerSecondInBatches) {
   const fs::path d = fresh_dir("writer");
   store::Store s(d);
