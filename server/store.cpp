@@ -73,48 +73,121 @@ CREATE TABLE IF NOT EXISTS artifacts(
   PRIMARY KEY(job_id, path)) WITHOUT ROWID;
 )SQL";
 
-const char* kJobColumns =
-    "id, kind, name, spec, state, created_at, queued_at, started_at, finished_at, pid, "
-    "exit_status, signal, error, log_tail, progress, message, eta_s, attempt, resume_from, "
-    "checkpoint, cancel_requested, summary";
+// --- the jobs table's columns -----------------------------------------------------------
+// One row per column of `jobs` that a Job holds: its SQL name, how it is read into the Job and,
+// for those that are a field of the API's job record, the JSON key and how the value is
+// written. The table's order is the record's field order; the SELECT list and the row reader
+// follow it. (idem_key / idem_hash are only ever read by create_job.)
+
+void read_value(const Stmt& s, int i, std::int64_t* v) { *v = s.i64(i); }
+void read_value(const Stmt& s, int i, double* v) { *v = s.f64(i); }
+void read_value(const Stmt& s, int i, bool* v) { *v = s.i64(i) != 0; }
+void read_value(const Stmt& s, int i, std::string* v) { *v = s.text(i); }
+void read_value(const Stmt& s, int i, std::optional<std::int64_t>* v) { *v = s.opt_i64(i); }
+void read_value(const Stmt& s, int i, std::optional<double>* v) { *v = s.opt_f64(i); }
+void read_value(const Stmt& s, int i, std::optional<std::string>* v) { *v = s.opt_text(i); }
+
+template <class T>
+json json_value(const T& v) {
+  return json(v);
+}
+template <class T>
+json json_value(const std::optional<T>& v) {
+  return v ? json(*v) : json(nullptr);
+}
+
+void append_json(std::string* out, const json& v) {
+  *out += v.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+struct JobColumn {
+  const char* sql;
+  void (*read)(const Stmt& s, int i, Job* j);
+  const char* key = nullptr;  ///< the record's field, null: part of another field
+  void (*write)(const Job& j, std::string* out) = nullptr;  ///< appends the field's JSON value
+};
+
+/// A column that is one member of Job, written under its own name.
+template <auto M>
+JobColumn column(const char* sql) {
+  return {sql, [](const Stmt& s, int i, Job* j) { read_value(s, i, &(j->*M)); }, sql,
+          [](const Job& j, std::string* out) { append_json(out, json_value(j.*M)); }};
+}
+/// A column that is one member of Job::progress (written as a whole by the "progress" column).
+template <auto M>
+void read_progress(const Stmt& s, int i, Job* j) {
+  read_value(s, i, &(j->progress.*M));
+}
+/// A column holding JSON text the server wrote itself, embedded verbatim rather than parsed and
+/// dumped again (most of the cost of listing jobs).
+template <auto M>
+JobColumn verbatim_json(const char* sql) {
+  return {sql,
+          [](const Stmt& s, int i, Job* j) {
+            if (auto text = s.opt_text(i)) j->*M = *text;
+          },
+          sql, [](const Job& j, std::string* out) { *out += j.*M; }};
+}
+
+const std::vector<JobColumn>& job_columns() {
+  static const std::vector<JobColumn> columns = {
+      column<&Job::id>("id"),
+      column<&Job::kind>("kind"),
+      column<&Job::name>("name"),
+      {"state",
+       [](const Stmt& s, int i, Job* j) {
+         j->state = find_enum<State>(s.text(i)).value_or(State::kFailed);
+       },
+       "state", [](const Job& j, std::string* out) { append_json(out, enum_name(j.state)); }},
+      column<&Job::created_at>("created_at"),
+      column<&Job::queued_at>("queued_at"),
+      column<&Job::started_at>("started_at"),
+      column<&Job::finished_at>("finished_at"),
+      {"progress", read_progress<&Progress::fraction>, "progress",
+       [](const Job& j, std::string* out) {
+         append_json(out, {{"fraction", j.progress.fraction},
+                           {"message", j.progress.message},
+                           {"eta_s", json_value(j.progress.eta_s)}});
+       }},
+      {"message", read_progress<&Progress::message>},
+      {"eta_s", read_progress<&Progress::eta_s>},
+      column<&Job::attempt>("attempt"),
+      column<&Job::pid>("pid"),
+      column<&Job::exit_status>("exit_status"),
+      column<&Job::signal>("signal"),
+      column<&Job::error>("error"),
+      column<&Job::log_tail>("log_tail"),
+      column<&Job::cancel_requested>("cancel_requested"),
+      column<&Job::resume_from>("resume_from"),
+      column<&Job::checkpoint>("checkpoint"),
+      verbatim_json<&Job::summary_json>("summary"),
+      verbatim_json<&Job::spec_json>("spec"),
+  };
+  return columns;
+}
+
+/// "SELECT id, kind, ... FROM jobs": the columns the row reader expects, in its order.
+const std::string& select_jobs() {
+  static const std::string sql = [] {
+    std::string cols;
+    for (const auto& c : job_columns()) cols += std::string(cols.empty() ? "" : ", ") + c.sql;
+    return "SELECT " + cols + " FROM jobs";
+  }();
+  return sql;
+}
 
 Job read_job(const Stmt& s) {
   Job j;
-  j.id = s.i64(0);
-  j.kind = s.text(1);
-  j.name = s.text(2);
-  j.spec_json = s.text(3);
-  j.state = find_enum<State>(s.text(4)).value_or(State::kFailed);
-  j.created_at = s.f64(5);
-  j.queued_at = s.f64(6);
-  j.started_at = s.opt_f64(7);
-  j.finished_at = s.opt_f64(8);
-  j.pid = s.opt_i64(9);
-  j.exit_status = s.opt_i64(10);
-  j.signal = s.opt_i64(11);
-  j.error = s.opt_text(12);
-  j.log_tail = s.opt_text(13);
-  j.progress.fraction = s.f64(14);
-  j.progress.message = s.text(15);
-  j.progress.eta_s = s.opt_f64(16);
-  j.attempt = s.i64(17);
-  j.resume_from = s.opt_text(18);
-  j.checkpoint = s.opt_text(19);
-  j.cancel_requested = s.i64(20) != 0;
-  if (auto sum = s.opt_text(21)) j.summary_json = *sum;
+  int i = 0;
+  for (const auto& c : job_columns()) c.read(s, i++, &j);
   return j;
 }
 
 std::optional<Job> load_job(Db& db, std::int64_t id) {
-  auto s = db.prepare(std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?");
+  auto s = db.prepare(select_jobs() + " WHERE id = ?");
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
   return read_job(s);
-}
-
-template <class T>
-json opt(const std::optional<T>& v) {
-  return v ? json(*v) : json(nullptr);
 }
 
 }  // namespace
@@ -126,45 +199,17 @@ double now() {
   return duration<double>(system_clock::now().time_since_epoch()).count();
 }
 
-// The record as JSON text, built field by field: the stored spec and summary (JSON the server
-// wrote itself) are embedded verbatim rather than parsed and dumped again, which is most of the
-// cost of listing jobs.
+// The record as JSON text, field by field in job_columns()' order.
 std::string Job::to_json_text() const {
   std::string out = "{";
-  auto key = [&](const char* k) {
+  for (const auto& c : job_columns()) {
+    if (!c.key) continue;
     if (out.size() > 1) out += ',';
     out += '"';
-    out += k;
+    out += c.key;
     out += "\":";
-  };
-  auto field = [&](const char* k, const json& v) {
-    key(k);
-    out += v.dump(-1, ' ', false, json::error_handler_t::replace);
-  };
-  field("id", id);
-  field("kind", kind);
-  field("name", name);
-  field("state", enum_name(state));
-  field("created_at", created_at);
-  field("queued_at", queued_at);
-  field("started_at", opt(started_at));
-  field("finished_at", opt(finished_at));
-  field("progress", {{"fraction", progress.fraction},
-                     {"message", progress.message},
-                     {"eta_s", opt(progress.eta_s)}});
-  field("attempt", attempt);
-  field("pid", opt(pid));
-  field("exit_status", opt(exit_status));
-  field("signal", opt(signal));
-  field("error", opt(error));
-  field("log_tail", opt(log_tail));
-  field("cancel_requested", cancel_requested);
-  field("resume_from", opt(resume_from));
-  field("checkpoint", opt(checkpoint));
-  key("summary");
-  out += summary_json;
-  key("spec");
-  out += spec_json;
+    c.write(*this, &out);
+  }
   return out + "}";
 }
 
@@ -324,8 +369,7 @@ std::vector<Job> Store::list_jobs(const JobFilter& f, std::int64_t* total) {
     cnt.step();
     *total = cnt.i64(0);
   }
-  auto s = c->prepare(std::string("SELECT ") + kJobColumns + " FROM jobs" + where +
-                      " ORDER BY id DESC LIMIT ?3 OFFSET ?4");
+  auto s = c->prepare(select_jobs() + where + " ORDER BY id DESC LIMIT ?3 OFFSET ?4");
   bind_filters(s);
   s.bind(3, f.limit).bind(4, f.offset);
   std::vector<Job> out;
@@ -344,8 +388,7 @@ std::vector<std::int64_t> Store::queued_jobs(int limit) {
 
 std::vector<Job> Store::jobs_in_state(State st) {
   auto c = conn();
-  auto s =
-      c->prepare(std::string("SELECT ") + kJobColumns + " FROM jobs WHERE state = ? ORDER BY id");
+  auto s = c->prepare(select_jobs() + " WHERE state = ? ORDER BY id");
   s.bind(1, enum_name(st));
   std::vector<Job> out;
   while (s.step()) out.push_back(read_job(s));
@@ -435,7 +478,7 @@ ResumeOutcome Store::resume(std::int64_t id, State* state) {
   s.run();
   insert_event(
       *c, id, "state", now(),
-      {{"state", "queued"}, {"attempt", job->attempt + 1}, {"resume_from", opt(job->checkpoint)}});
+      {{"state", "queued"}, {"attempt", job->attempt + 1}, {"resume_from", json_value(job->checkpoint)}});
   t.commit();
   *state = State::kQueued;
   return ResumeOutcome::kQueued;

@@ -91,6 +91,52 @@ TEST(Store, StateNamesRoundTrip) {
   EXPECT_EQ(enum_name_join<State>(), "queued, running, succeeded, failed, cancelled, interrupted");
 }
 
+// The job record's fields, in order, with the values of the columns they come from.
+TEST(Store, JobRecordHasEveryColumnInOrder) {
+  const fs::path d = fresh_dir("record");
+  store::Store s(d);
+  const auto id = s.create_job(sample_spec(10), std::nullopt, "").id;
+  ASSERT_TRUE(s.mark_running(id));
+  s.set_pid(id, 4242);
+  store::Finish f;
+  f.state = State::kFailed;
+  f.error = "it broke";
+  f.exit_status = 3;
+  f.log_tail = "last line";
+  f.summary = json{{"loss", 0.5}};
+  ASSERT_TRUE(s.finish(id, {State::kRunning}, f));
+  const auto job = s.job(id);
+  ASSERT_TRUE(job);
+  const json j = job->to_json();
+  std::vector<std::string> keys;
+  for (auto it = j.begin(); it != j.end(); ++it) keys.push_back(it.key());
+  EXPECT_EQ(keys, (std::vector<std::string>{"id", "kind", "name", "state", "created_at",
+                                            "queued_at", "started_at", "finished_at", "progress",
+                                            "attempt", "pid", "exit_status", "signal", "error",
+                                            "log_tail", "cancel_requested", "resume_from",
+                                            "checkpoint", "summary", "spec"}));
+  EXPECT_EQ(j["id"], id);
+  EXPECT_EQ(j["kind"], "assets.sample");
+  EXPECT_EQ(j["state"], "failed");
+  EXPECT_EQ(j["pid"], 4242);
+  EXPECT_EQ(j["exit_status"], 3);
+  EXPECT_TRUE(j["signal"].is_null());
+  EXPECT_EQ(j["error"], "it broke");
+  EXPECT_EQ(j["log_tail"], "last line");
+  EXPECT_EQ(j["cancel_requested"], false);
+  EXPECT_EQ(j["progress"], json::parse(R"({"fraction": 0.0, "message": "", "eta_s": null})"));
+  EXPECT_EQ(j["summary"], *f.summary);
+  EXPECT_EQ(j["spec"], sample_spec(10).to_json());
+  EXPECT_EQ(j["started_at"], *job->started_at);
+  EXPECT_EQ(job->to_json_text(), j.dump());
+  // A job listed is the same record.
+  std::int64_t total = 0;
+  const auto listed = s.list_jobs({}, &total);
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_EQ(listed[0].to_json_text(), job->to_json_text());
+  fs::remove_all(d);
+}
+
 TEST(Store, JobWriterCommitsThousandsOfMetricsPerSecondInBatches) {
   const fs::path d = fresh_dir("writer");
   store::Store s(d);
