@@ -213,8 +213,7 @@ void delete_job(App& app, const httplib::Request& req, httplib::Response& res) {
     case store::DeleteOutcome::kNotFound:
       throw ApiError(404, "no job " + std::to_string(id));
     case store::DeleteOutcome::kNotTerminal:
-      throw ApiError(409, "job " + std::to_string(id) + " is " + enum_name(state) +
-                              "; only finished jobs can be deleted (cancel it first)");
+      throw ApiError(409, store::refusal_message(store::Action::kDelete, id, state));
     case store::DeleteOutcome::kDeleted:
       break;
   }
@@ -231,8 +230,7 @@ void cancel_job(App& app, const httplib::Request& req, httplib::Response& res) {
     case store::CancelOutcome::kNotFound:
       throw ApiError(404, "no job " + std::to_string(id));
     case store::CancelOutcome::kTerminal:
-      throw ApiError(409,
-                     "job " + std::to_string(id) + " already ended (" + enum_name(state) + ")");
+      throw ApiError(409, store::refusal_message(store::Action::kCancel, id, state));
     case store::CancelOutcome::kCancelledQueued:
       app.hub.notify();
       send_json(res, {{"id", id}, {"state", "cancelled"}});
@@ -259,8 +257,7 @@ void resume_job(App& app, const httplib::Request& req, httplib::Response& res) {
     case store::ResumeOutcome::kNotFound:
       throw ApiError(404, "no job " + std::to_string(id));
     case store::ResumeOutcome::kNotResumable:
-      throw ApiError(409, "job " + std::to_string(id) + " is " + enum_name(state) +
-                              "; only interrupted, failed or cancelled jobs can be resumed");
+      throw ApiError(409, store::refusal_message(store::Action::kResume, id, state));
     case store::ResumeOutcome::kQueued:
       break;
   }

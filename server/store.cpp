@@ -1,6 +1,7 @@
 #include "server/store.h"
 
 #include <chrono>
+#include <stdexcept>
 #include <system_error>
 
 namespace reorient::store {
@@ -190,9 +191,61 @@ std::optional<Job> load_job(Db& db, std::int64_t id) {
   return read_job(s);
 }
 
+// --- the transition table ---------------------------------------------------------------------
+constexpr std::size_t kStates = static_cast<std::size_t>(State::kInterrupted) + 1;
+
+struct ActionRule {
+  Action action;
+  Transition from[kStates];  ///< by the job's state, in State's order
+  const char* refusal;       ///< the conflict's detail; {id} and {state} are replaced
+};
+
+constexpr Transition kRefuse{Effect::kRefuse};
+constexpr Transition kEndCancelled{Effect::kFinish, State::kCancelled};
+constexpr Transition kAskToStop{Effect::kRequestCancel, State::kRunning};
+constexpr Transition kRequeue{Effect::kRequeue, State::kQueued};
+constexpr Transition kRemove{Effect::kRemove};
+
+// clang-format off
+const ActionRule kActionRules[] = {
+  //                 queued         running     succeeded failed    cancelled interrupted
+  {Action::kCancel, {kEndCancelled, kAskToStop, kRefuse,  kRefuse,  kRefuse,  kRefuse},
+   "job {id} already ended ({state})"},
+  {Action::kResume, {kRefuse,       kRefuse,    kRefuse,  kRequeue, kRequeue, kRequeue},
+   "job {id} is {state}; only interrupted, failed or cancelled jobs can be resumed"},
+  {Action::kDelete, {kRefuse,       kRefuse,    kRemove,  kRemove,  kRemove,  kRemove},
+   "job {id} is {state}; only finished jobs can be deleted (cancel it first)"},
+};
+// clang-format on
+
+const ActionRule& rule(Action a) {
+  for (const auto& r : kActionRules)
+    if (r.action == a) return r;
+  throw std::logic_error("no transition rule for action " + std::to_string(static_cast<int>(a)));
+}
+
+std::string replace_all(std::string s, const std::string& from, const std::string& to) {
+  for (auto at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size()))
+    s.replace(at, from.size(), to);
+  return s;
+}
+
 }  // namespace
 
 bool is_terminal(State s) { return s != State::kQueued && s != State::kRunning; }
+
+Transition transition(Action a, State from) {
+  const auto i = static_cast<std::size_t>(from);
+  if (i >= kStates) return {Effect::kRefuse, from};
+  Transition t = rule(a).from[i];
+  if (t.effect == Effect::kRefuse || t.effect == Effect::kRemove) t.to = from;
+  return t;
+}
+
+std::string refusal_message(Action a, std::int64_t id, State from) {
+  return replace_all(replace_all(rule(a).refusal, "{id}", std::to_string(id)), "{state}",
+                     enum_name(from));
+}
 
 double now() {
   using namespace std::chrono;
@@ -437,28 +490,50 @@ void Store::record_exit(std::int64_t id, const Finish& f) {
   s.run();
 }
 
+// request_cancel, resume and delete_job do what transition() says for the job's current state,
+// inside one transaction with the read of that state.
+
+namespace {
+[[noreturn]] void unsupported(Action a, const Transition& t) {
+  throw std::logic_error(std::string("the transition table's effect ") +
+                         std::to_string(static_cast<int>(t.effect)) + " is not one " +
+                         enum_name(a) + " can apply");
+}
+}  // namespace
+
 CancelOutcome Store::request_cancel(std::int64_t id, State* state) {
   auto c = conn();
   Txn t(*c);
   auto job = load_job(*c, id);
   if (!job) return CancelOutcome::kNotFound;
   *state = job->state;
-  if (job->state == State::kQueued) {
-    Finish f;
-    f.state = State::kCancelled;
-    apply_finish(*c, id, {State::kQueued}, f);
-    t.commit();
-    *state = State::kCancelled;
-    return CancelOutcome::kCancelledQueued;
+  const Transition tr = transition(Action::kCancel, job->state);
+  switch (tr.effect) {
+    case Effect::kRefuse:
+      return CancelOutcome::kTerminal;
+    case Effect::kFinish: {
+      Finish f;
+      f.state = tr.to;
+      apply_finish(*c, id, {job->state}, f);
+      t.commit();
+      *state = tr.to;
+      return CancelOutcome::kCancelledQueued;
+    }
+    case Effect::kRequestCancel: {
+      if (job->cancel_requested) return CancelOutcome::kAlreadyRequested;
+      auto s = c->prepare("UPDATE jobs SET cancel_requested = 1 WHERE id = ?");
+      s.bind(1, id);
+      s.run();
+      insert_event(*c, id, "state", now(),
+                   {{"state", enum_name(tr.to)}, {"cancel_requested", true}});
+      t.commit();
+      return CancelOutcome::kRequested;
+    }
+    case Effect::kRequeue:
+    case Effect::kRemove:
+      break;
   }
-  if (job->state != State::kRunning) return CancelOutcome::kTerminal;
-  if (job->cancel_requested) return CancelOutcome::kAlreadyRequested;
-  auto s = c->prepare("UPDATE jobs SET cancel_requested = 1 WHERE id = ?");
-  s.bind(1, id);
-  s.run();
-  insert_event(*c, id, "state", now(), {{"state", "running"}, {"cancel_requested", true}});
-  t.commit();
-  return CancelOutcome::kRequested;
+  unsupported(Action::kCancel, tr);
 }
 
 ResumeOutcome Store::resume(std::int64_t id, State* state) {
@@ -467,20 +542,21 @@ ResumeOutcome Store::resume(std::int64_t id, State* state) {
   auto job = load_job(*c, id);
   if (!job) return ResumeOutcome::kNotFound;
   *state = job->state;
-  if (job->state != State::kInterrupted && job->state != State::kFailed &&
-      job->state != State::kCancelled)
-    return ResumeOutcome::kNotResumable;
+  const Transition tr = transition(Action::kResume, job->state);
+  if (tr.effect == Effect::kRefuse) return ResumeOutcome::kNotResumable;
+  if (tr.effect != Effect::kRequeue) unsupported(Action::kResume, tr);
   auto s = c->prepare(
-      "UPDATE jobs SET state = 'queued', queued_at = ?, attempt = attempt + 1, "
+      "UPDATE jobs SET state = ?, queued_at = ?, attempt = attempt + 1, "
       "resume_from = checkpoint, finished_at = NULL, pid = NULL, exit_status = NULL, "
       "signal = NULL, error = NULL, log_tail = NULL, cancel_requested = 0 WHERE id = ?");
-  s.bind(1, now()).bind(2, id);
+  s.bind(1, enum_name(tr.to)).bind(2, now()).bind(3, id);
   s.run();
-  insert_event(
-      *c, id, "state", now(),
-      {{"state", "queued"}, {"attempt", job->attempt + 1}, {"resume_from", json_value(job->checkpoint)}});
+  insert_event(*c, id, "state", now(),
+               {{"state", enum_name(tr.to)},
+                {"attempt", job->attempt + 1},
+                {"resume_from", json_value(job->checkpoint)}});
   t.commit();
-  *state = State::kQueued;
+  *state = tr.to;
   return ResumeOutcome::kQueued;
 }
 
@@ -491,7 +567,9 @@ DeleteOutcome Store::delete_job(std::int64_t id, State* state) {
     auto job = load_job(*c, id);
     if (!job) return DeleteOutcome::kNotFound;
     *state = job->state;
-    if (!is_terminal(job->state)) return DeleteOutcome::kNotTerminal;
+    const Transition tr = transition(Action::kDelete, job->state);
+    if (tr.effect == Effect::kRefuse) return DeleteOutcome::kNotTerminal;
+    if (tr.effect != Effect::kRemove) unsupported(Action::kDelete, tr);
     auto s = c->prepare("DELETE FROM jobs WHERE id = ?");
     s.bind(1, id);
     s.run();

@@ -36,6 +36,32 @@ REORIENT_ENUM_NAMES(State, {State::kQueued, "queued"}, {State::kRunning, "runnin
                     {State::kCancelled, "cancelled"}, {State::kInterrupted, "interrupted"})
 bool is_terminal(State s);
 
+// --- what cancel, resume and delete may do, by the job's state ------------------------------
+enum class Action { kCancel, kResume, kDelete };
+REORIENT_ENUM_NAMES(Action, {Action::kCancel, "cancel"}, {Action::kResume, "resume"},
+                    {Action::kDelete, "delete"})
+
+/// What an action does to a job in one state.
+enum class Effect {
+  kRefuse,         ///< not allowed: a conflict, refusal_message() says why
+  kFinish,         ///< the job ends now in `to` (a queued job cancelled before it ran)
+  kRequestCancel,  ///< a running job is asked to stop; it stays running until it does
+  kRequeue,        ///< queued again (`to`) as the next attempt, from its last checkpoint
+  kRemove,         ///< the job's rows and run directory are deleted
+};
+
+struct Transition {
+  Effect effect = Effect::kRefuse;
+  State to = State::kQueued;  ///< the state afterwards (kRefuse: unchanged, kRemove: the last)
+};
+
+/// The one table of which action is allowed from which state (store.cpp): the store's
+/// request_cancel / resume / delete_job and the handlers' conflict messages both read it.
+Transition transition(Action a, State from);
+/// Why `a` is refused for job `id` in state `from`: the API's 409 detail, e.g.
+/// "job 7 already ended (succeeded)".
+std::string refusal_message(Action a, std::int64_t id, State from);
+
 /// Seconds since the Unix epoch.
 double now();
 

@@ -91,6 +91,116 @@ TEST(Store, StateNamesRoundTrip) {
   EXPECT_EQ(enum_name_join<State>(), "queued, running, succeeded, failed, cancelled, interrupted");
 }
 
+// The documented outcome of every (action, state) pair: cancel ends a queued job and asks a
+// running one to stop; resume requeues interrupted, failed or cancelled jobs; delete removes
+// finished ones. Everything else is a conflict with the message the API has always sent.
+TEST(Store, TransitionTableGivesEveryActionAndStateItsOutcome) {
+  using store::Action;
+  using store::Effect;
+  struct Row {
+    Action action;
+    State from;
+    Effect effect;
+    State to;
+  };
+  const std::vector<Row> rows = {
+      {Action::kCancel, State::kQueued, Effect::kFinish, State::kCancelled},
+      {Action::kCancel, State::kRunning, Effect::kRequestCancel, State::kRunning},
+      {Action::kCancel, State::kSucceeded, Effect::kRefuse, State::kSucceeded},
+      {Action::kCancel, State::kFailed, Effect::kRefuse, State::kFailed},
+      {Action::kCancel, State::kCancelled, Effect::kRefuse, State::kCancelled},
+      {Action::kCancel, State::kInterrupted, Effect::kRefuse, State::kInterrupted},
+      {Action::kResume, State::kQueued, Effect::kRefuse, State::kQueued},
+      {Action::kResume, State::kRunning, Effect::kRefuse, State::kRunning},
+      {Action::kResume, State::kSucceeded, Effect::kRefuse, State::kSucceeded},
+      {Action::kResume, State::kFailed, Effect::kRequeue, State::kQueued},
+      {Action::kResume, State::kCancelled, Effect::kRequeue, State::kQueued},
+      {Action::kResume, State::kInterrupted, Effect::kRequeue, State::kQueued},
+      {Action::kDelete, State::kQueued, Effect::kRefuse, State::kQueued},
+      {Action::kDelete, State::kRunning, Effect::kRefuse, State::kRunning},
+      {Action::kDelete, State::kSucceeded, Effect::kRemove, State::kSucceeded},
+      {Action::kDelete, State::kFailed, Effect::kRemove, State::kFailed},
+      {Action::kDelete, State::kCancelled, Effect::kRemove, State::kCancelled},
+      {Action::kDelete, State::kInterrupted, Effect::kRemove, State::kInterrupted},
+  };
+  ASSERT_EQ(rows.size(), enum_names(Action{}).size() * enum_names(State{}).size());
+  for (const auto& r : rows) {
+    const auto t = store::transition(r.action, r.from);
+    const std::string what = std::string(enum_name(r.action)) + " from " + enum_name(r.from);
+    EXPECT_EQ(t.effect, r.effect) << what;
+    EXPECT_EQ(t.to, r.to) << what;
+  }
+  EXPECT_EQ(store::refusal_message(Action::kCancel, 7, State::kSucceeded),
+            "job 7 already ended (succeeded)");
+  EXPECT_EQ(store::refusal_message(Action::kResume, 12, State::kRunning),
+            "job 12 is running; only interrupted, failed or cancelled jobs can be resumed");
+  EXPECT_EQ(store::refusal_message(Action::kDelete, 3, State::kQueued),
+            "job 3 is queued; only finished jobs can be deleted (cancel it first)");
+}
+
+// The store's cancel / resume / delete do what the table says, for a job in every state.
+TEST(Store, ActionsFollowTheTransitionTable) {
+  using store::Action;
+  using store::Effect;
+  const fs::path d = fresh_dir("actions");
+  store::Store s(d);
+  auto job_in = [&](State st) {
+    const auto id = s.create_job(sample_spec(10), std::nullopt, "").id;
+    if (st == State::kQueued) return id;
+    EXPECT_TRUE(s.mark_running(id));
+    if (st == State::kRunning) return id;
+    store::Finish f;
+    f.state = st;
+    EXPECT_TRUE(s.finish(id, {State::kRunning}, f));
+    return id;
+  };
+  for (const auto& [from, from_name] : enum_names(State{})) {
+    {
+      const auto id = job_in(from);
+      const auto t = store::transition(Action::kCancel, from);
+      State st;
+      const auto out = s.request_cancel(id, &st);
+      switch (t.effect) {
+        case Effect::kFinish:
+          EXPECT_EQ(out, store::CancelOutcome::kCancelledQueued) << from_name;
+          break;
+        case Effect::kRequestCancel:
+          EXPECT_EQ(out, store::CancelOutcome::kRequested) << from_name;
+          EXPECT_TRUE(s.job(id)->cancel_requested);
+          break;
+        default:
+          EXPECT_EQ(out, store::CancelOutcome::kTerminal) << from_name;
+      }
+      EXPECT_EQ(st, t.to) << from_name;
+      EXPECT_EQ(s.job(id)->state, t.to) << from_name;
+    }
+    {
+      const auto id = job_in(from);
+      const auto t = store::transition(Action::kResume, from);
+      State st;
+      const auto out = s.resume(id, &st);
+      EXPECT_EQ(out, t.effect == Effect::kRequeue ? store::ResumeOutcome::kQueued
+                                                  : store::ResumeOutcome::kNotResumable)
+          << from_name;
+      EXPECT_EQ(st, t.to) << from_name;
+      EXPECT_EQ(s.job(id)->state, t.to) << from_name;
+      EXPECT_EQ(s.job(id)->attempt, t.effect == Effect::kRequeue ? 1 : 0) << from_name;
+    }
+    {
+      const auto id = job_in(from);
+      const auto t = store::transition(Action::kDelete, from);
+      State st;
+      const auto out = s.delete_job(id, &st);
+      EXPECT_EQ(st, from) << from_name;
+      EXPECT_EQ(out, t.effect == Effect::kRemove ? store::DeleteOutcome::kDeleted
+                                                 : store::DeleteOutcome::kNotTerminal)
+          << from_name;
+      EXPECT_EQ(s.job(id).has_value(), t.effect != Effect::kRemove) << from_name;
+    }
+  }
+  fs::remove_all(d);
+}
+
 // The job record's fields, in order, with the values of the columns they come from.
 TEST(Store, JobRecordHasEveryColumnInOrder) {
   const fs::path d = fresh_dir("record");
