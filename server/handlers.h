@@ -6,9 +6,11 @@
 
 #include <cstdint>
 #include <initializer_list>
+#include <optional>
 #include <string>
 
 #include "engine/core/config.h"
+#include "server/store.h"
 
 namespace reorient::api {
 
@@ -55,5 +57,20 @@ std::int64_t existing_job_id(App& app, const httplib::Request& req);
 void send_file(httplib::Response& res, const std::string& path, const std::string& content_type);
 /// Content type for a file name by extension (application/octet-stream when unknown).
 std::string content_type_for(const std::string& filename);
+
+// The API's URLs, built here rather than in the store (which records what a job produced, not
+// where the API serves it).
+/// /api/jobs/{id} (handlers_jobs.cpp).
+std::string job_url(std::int64_t id);
+/// /api/jobs/{id}/artifacts/{path} (handlers_data.cpp, like the ones below).
+std::string artifact_url(std::int64_t job_id, const std::string& path);
+/// Where a snapshot's payload is served: a cloud by id, a frame as the latest of its name
+/// (only that one is served); nothing for other kinds.
+std::optional<std::string> snapshot_url(std::int64_t job_id, std::int64_t sid,
+                                        const std::string& kind, const std::string& name);
+/// The snapshot as the API shows it: SnapshotInfo::to_json() plus "url" where there is one.
+json snapshot_json(const store::SnapshotInfo& s);
+/// Adds "url" to a snapshot event's data (as stored: SnapshotInfo::to_json()).
+void add_snapshot_url(std::int64_t job_id, json* data);
 
 }  // namespace reorient::api

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <deque>
 #include <fstream>
 #include <map>
@@ -71,7 +72,52 @@ std::string cloud_to_ply(const std::string& rcld) {
   return bytes;
 }
 
+std::string percent_encode(const std::string& s) {
+  static const char* kHex = "0123456789ABCDEF";
+  std::string out;
+  for (unsigned char c : s) {
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~') {
+      out += static_cast<char>(c);
+    } else {
+      out += '%';
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+    }
+  }
+  return out;
+}
+
 }  // namespace
+
+std::string artifact_url(std::int64_t job_id, const std::string& path) {
+  return job_url(job_id) + "/artifacts/" + path;
+}
+
+std::optional<std::string> snapshot_url(std::int64_t job_id, std::int64_t sid,
+                                        const std::string& kind, const std::string& name) {
+  if (kind == "cloud") return job_url(job_id) + "/clouds/" + std::to_string(sid);
+  if (kind == "frame") return job_url(job_id) + "/frames/latest?name=" + percent_encode(name);
+  return std::nullopt;
+}
+
+json snapshot_json(const store::SnapshotInfo& s) {
+  json j = s.to_json();
+  if (auto url = snapshot_url(s.job_id, s.id, s.kind, s.name)) j["url"] = *url;
+  return j;
+}
+
+void add_snapshot_url(std::int64_t job_id, json* data) {
+  if (!data->is_object()) return;
+  const auto sid = data->find("sid");
+  const auto kind = data->find("kind");
+  const auto name = data->find("name");
+  if (sid == data->end() || !sid->is_number_integer() || kind == data->end() ||
+      !kind->is_string())
+    return;
+  const std::string n = name != data->end() && name->is_string() ? name->get<std::string>() : "";
+  if (auto url = snapshot_url(job_id, sid->get<std::int64_t>(), kind->get<std::string>(), n))
+    (*data)["url"] = *url;
+}
 
 void get_metrics(App& app, const httplib::Request& req, httplib::Response& res) {
   only_params(req, {"name", "since_step", "after_id", "limit", "format"});
@@ -179,7 +225,7 @@ void list_artifacts(App& app, const httplib::Request& req, httplib::Response& re
                       {"size", e2 ? 0 : size},
                       {"announced", announced.count(rel) > 0},
                       {"content_type", content_type_for(rel)},
-                      {"url", "/api/jobs/" + std::to_string(id) + "/artifacts/" + rel}});
+                      {"url", artifact_url(id, rel)}});
     }
   }
   std::sort(list.begin(), list.end(),
@@ -224,7 +270,7 @@ void list_snapshots(App& app, const httplib::Request& req, httplib::Response& re
   if (req.has_param("limit"))
     limit = static_cast<int>(parse_int_param(req.get_param_value("limit"), "limit", 1, 1000));
   json list = json::array();
-  for (const auto& s : app.store.snapshots(id, kind, limit)) list.push_back(s.to_json());
+  for (const auto& s : app.store.snapshots(id, kind, limit)) list.push_back(snapshot_json(s));
   send_json(res, {{"job_id", id}, {"snapshots", list}});
 }
 

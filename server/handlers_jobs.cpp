@@ -23,8 +23,6 @@ namespace fs = std::filesystem;
 
 constexpr int kMaxPageSize = 1000;
 
-std::string job_url(std::int64_t id) { return "/api/jobs/" + std::to_string(id); }
-
 std::optional<std::string> idempotency_key(const httplib::Request& req) {
   if (!req.has_header("Idempotency-Key")) return std::nullopt;
   std::string k = req.get_header_value("Idempotency-Key");
@@ -39,6 +37,8 @@ std::optional<std::string> idempotency_key(const httplib::Request& req) {
 }
 
 }  // namespace
+
+std::string job_url(std::int64_t id) { return "/api/jobs/" + std::to_string(id); }
 
 // The names of the URL's query parameters (a form-encoded body also lands in req.params, but
 // only the query string is checked).

@@ -51,6 +51,7 @@ struct StreamState {
 void append_event(std::string* out, const store::Event& e) {
   json data = e.data;
   if (data.is_object() && !data.contains("time") && e.type != "metric") data["time"] = e.time;
+  if (e.type == "snapshot") add_snapshot_url(e.job_id, &data);
   *out += "id: " + std::to_string(e.id) + "\nevent: " + e.type +
           "\ndata: " + data.dump(-1, ' ', false, json::error_handler_t::replace) + "\n\n";
 }

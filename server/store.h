@@ -135,6 +135,8 @@ struct SnapshotInfo {
   std::string kind, name, mime;
   std::string path;  ///< relative to the run directory
   double time = 0;
+  /// {"sid", "kind", "name", "step", "mime", "size", "time"}: the snapshot event's data and,
+  /// with the payload's URL the handlers add, an entry of GET /api/jobs/{id}/snapshots.
   json to_json() const;
 };
 

@@ -1,6 +1,4 @@
 // Reads of the append-only part of the store: events, metrics, snapshots, artifacts.
-#include <cctype>
-
 #include "server/store.h"
 
 namespace reorient::store {
@@ -39,32 +37,11 @@ SnapshotInfo read_snapshot(const Stmt& s) {
 
 const char* kSnapshotColumns = "id, job_id, kind, name, step, mime, path, size, time";
 
-std::string percent_encode(const std::string& s) {
-  static const char* kHex = "0123456789ABCDEF";
-  std::string out;
-  for (unsigned char c : s) {
-    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~') {
-      out += static_cast<char>(c);
-    } else {
-      out += '%';
-      out += kHex[c >> 4];
-      out += kHex[c & 15];
-    }
-  }
-  return out;
-}
-
 }  // namespace
 
 json SnapshotInfo::to_json() const {
-  const std::string base = "/api/jobs/" + std::to_string(job_id);
-  json j = {{"sid", id},    {"kind", kind}, {"name", name}, {"step", step},
-            {"mime", mime}, {"size", size}, {"time", time}};
-  if (kind == "cloud")
-    j["url"] = base + "/clouds/" + std::to_string(id);
-  else if (kind == "frame")
-    j["url"] = base + "/frames/latest?name=" + percent_encode(name);
-  return j;
+  return {{"sid", id},    {"kind", kind}, {"name", name}, {"step", step},
+          {"mime", mime}, {"size", size}, {"time", time}};
 }
 
 std::vector<Event> Store::events_after(std::int64_t job_id, std::int64_t after_id, int limit,

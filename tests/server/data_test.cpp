@@ -220,6 +220,39 @@ TEST_F(ServedData, EventsReplayEveryRowInOrder) {
   EXPECT_EQ(json::parse(events.back().data)["state"], "succeeded");
 }
 
+// A snapshot's URL, in the list and in its event: a cloud by id, a frame as the latest of its
+// name; the last field of the entry either way.
+TEST_F(ServedData, SnapshotsCarryTheUrlOfTheirPayload) {
+  auto c = server_->client();
+  const json list = get_json(c, url(*done_, "/snapshots"))["snapshots"];
+  ASSERT_EQ(list.size(), 3u);
+  const auto expected_url = [&](const json& sn) {
+    return sn["kind"] == "cloud" ? url(*done_, "/clouds/" + std::to_string(sn["sid"].get<int>()))
+                                 : url(*done_, "/frames/latest?name=camera_front");
+  };
+  std::vector<std::string> keys;
+  for (auto it = list[0].begin(); it != list[0].end(); ++it) keys.push_back(it.key());
+  EXPECT_EQ(keys, (std::vector<std::string>{"sid", "kind", "name", "step", "mime", "size", "time",
+                                            "url"}));
+  for (const auto& sn : list) EXPECT_EQ(sn["url"], expected_url(sn)) << sn.dump();
+  EXPECT_EQ(list.back()["url"], url(*done_, "/clouds/" + std::to_string(done_->cloud_sid)));
+  const auto events =
+      read_events(server_->port(), url(*done_, "/events?types=snapshot,state"), 100, 30);
+  std::size_t snapshots = 0;
+  for (const auto& e : events) {
+    if (e.type != "snapshot") continue;
+    ++snapshots;
+    const json data = json::parse(e.data);
+    EXPECT_EQ(data["url"], expected_url(data)) << e.data;
+    json listed;
+    for (const auto& sn : list)
+      if (sn["sid"] == data["sid"]) listed = sn;
+    ASSERT_FALSE(listed.is_null()) << e.data;
+    EXPECT_EQ(data.dump(), listed.dump()) << "event and list agree";
+  }
+  EXPECT_EQ(snapshots, 3u);
+}
+
 TEST_F(ServedData, CheckpointIsRecordedAndResumeUsesIt) {
   auto c = server_->client();
   EXPECT_EQ(get_json(c, url(*done_, ""))["checkpoint"], done_->checkpoint);

@@ -10,6 +10,7 @@
 #include "engine/core/fs.h"
 #include "engine/jobs/registry.h"
 #include "server/client.h"
+#include "server/handlers.h"
 #include "server/job_writer.h"
 #include "server/problem.h"
 #include "server/request_guard.h"
@@ -245,6 +246,34 @@ TEST(Store, JobRecordHasEveryColumnInOrder) {
   ASSERT_EQ(listed.size(), 1u);
   EXPECT_EQ(listed[0].to_json_text(), job->to_json_text());
   fs::remove_all(d);
+}
+
+// The handlers, not the store, say where a snapshot's payload is served.
+TEST(Store, SnapshotUrlsComeFromTheHandlers) {
+  EXPECT_EQ(api::snapshot_url(3, 9, "cloud", "pair"), "/api/jobs/3/clouds/9");
+  EXPECT_EQ(api::snapshot_url(3, 9, "frame", "cam front/1"),
+            "/api/jobs/3/frames/latest?name=cam%20front%2F1");
+  EXPECT_FALSE(api::snapshot_url(3, 9, "plot", "loss"));
+  EXPECT_EQ(api::job_url(5), "/api/jobs/5");
+  EXPECT_EQ(api::artifact_url(5, "checkpoints/latest.pt"),
+            "/api/jobs/5/artifacts/checkpoints/latest.pt");
+  store::SnapshotInfo info;
+  info.id = 9;
+  info.job_id = 3;
+  info.kind = "cloud";
+  info.name = "pair";
+  EXPECT_FALSE(info.to_json().contains("url"));
+  const json shown = api::snapshot_json(info);
+  EXPECT_EQ(shown.dump(), R"({"sid":9,"kind":"cloud","name":"pair","step":0,"mime":"","size":0,)"
+                          R"("time":0.0,"url":"/api/jobs/3/clouds/9"})");
+  json event = info.to_json();  // a snapshot event's data as stored
+  api::add_snapshot_url(3, &event);
+  EXPECT_EQ(event, shown);
+  api::add_snapshot_url(3, &event);  // events of older servers carry the URL already
+  EXPECT_EQ(event, shown);
+  json odd = {{"kind", "cloud"}};
+  api::add_snapshot_url(3, &odd);
+  EXPECT_FALSE(odd.contains("url"));
 }
 
 TEST(Store, JobWriterCommitsThousandsOfMetricsPerSecondInBatches) {
