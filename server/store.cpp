@@ -1,6 +1,7 @@
 #include "server/store.h"
 
 #include <chrono>
+#include <stdexcept>
 #include <system_error>
 
 namespace reorient::store {
@@ -73,125 +74,195 @@ CREATE TABLE IF NOT EXISTS artifacts(
   PRIMARY KEY(job_id, path)) WITHOUT ROWID;
 )SQL";
 
-const char* kJobColumns =
-    "id, kind, name, spec, state, created_at, queued_at, started_at, finished_at, pid, "
-    "exit_status, signal, error, log_tail, progress, message, eta_s, attempt, resume_from, "
-    "checkpoint, cancel_requested, summary";
+// --- the jobs table's columns -----------------------------------------------------------
+// One row per column of `jobs` that a Job holds: its SQL name, how it is read into the Job and,
+// for those that are a field of the API's job record, the JSON key and how the value is
+// written. The table's order is the record's field order; the SELECT list and the row reader
+// follow it. (idem_key / idem_hash are only ever read by create_job.)
+
+void read_value(const Stmt& s, int i, std::int64_t* v) { *v = s.i64(i); }
+void read_value(const Stmt& s, int i, double* v) { *v = s.f64(i); }
+void read_value(const Stmt& s, int i, bool* v) { *v = s.i64(i) != 0; }
+void read_value(const Stmt& s, int i, std::string* v) { *v = s.text(i); }
+void read_value(const Stmt& s, int i, std::optional<std::int64_t>* v) { *v = s.opt_i64(i); }
+void read_value(const Stmt& s, int i, std::optional<double>* v) { *v = s.opt_f64(i); }
+void read_value(const Stmt& s, int i, std::optional<std::string>* v) { *v = s.opt_text(i); }
+
+template <class T>
+json json_value(const T& v) {
+  return json(v);
+}
+template <class T>
+json json_value(const std::optional<T>& v) {
+  return v ? json(*v) : json(nullptr);
+}
+
+void append_json(std::string* out, const json& v) {
+  *out += v.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+struct JobColumn {
+  const char* sql;
+  void (*read)(const Stmt& s, int i, Job* j);
+  const char* key = nullptr;  ///< the record's field, null: part of another field
+  void (*write)(const Job& j, std::string* out) = nullptr;  ///< appends the field's JSON value
+};
+
+/// A column that is one member of Job, written under its own name.
+template <auto M>
+JobColumn column(const char* sql) {
+  return {sql, [](const Stmt& s, int i, Job* j) { read_value(s, i, &(j->*M)); }, sql,
+          [](const Job& j, std::string* out) { append_json(out, json_value(j.*M)); }};
+}
+/// A column that is one member of Job::progress (written as a whole by the "progress" column).
+template <auto M>
+void read_progress(const Stmt& s, int i, Job* j) {
+  read_value(s, i, &(j->progress.*M));
+}
+/// A column holding JSON text the server wrote itself, embedded verbatim rather than parsed and
+/// dumped again (most of the cost of listing jobs).
+template <auto M>
+JobColumn verbatim_json(const char* sql) {
+  return {sql,
+          [](const Stmt& s, int i, Job* j) {
+            if (auto text = s.opt_text(i)) j->*M = *text;
+          },
+          sql, [](const Job& j, std::string* out) { *out += j.*M; }};
+}
+
+const std::vector<JobColumn>& job_columns() {
+  static const std::vector<JobColumn> columns = {
+      column<&Job::id>("id"),
+      column<&Job::kind>("kind"),
+      column<&Job::name>("name"),
+      {"state",
+       [](const Stmt& s, int i, Job* j) {
+         j->state = find_enum<State>(s.text(i)).value_or(State::kFailed);
+       },
+       "state", [](const Job& j, std::string* out) { append_json(out, enum_name(j.state)); }},
+      column<&Job::created_at>("created_at"),
+      column<&Job::queued_at>("queued_at"),
+      column<&Job::started_at>("started_at"),
+      column<&Job::finished_at>("finished_at"),
+      {"progress", read_progress<&Progress::fraction>, "progress",
+       [](const Job& j, std::string* out) {
+         append_json(out, {{"fraction", j.progress.fraction},
+                           {"message", j.progress.message},
+                           {"eta_s", json_value(j.progress.eta_s)}});
+       }},
+      {"message", read_progress<&Progress::message>},
+      {"eta_s", read_progress<&Progress::eta_s>},
+      column<&Job::attempt>("attempt"),
+      column<&Job::pid>("pid"),
+      column<&Job::exit_status>("exit_status"),
+      column<&Job::signal>("signal"),
+      column<&Job::error>("error"),
+      column<&Job::log_tail>("log_tail"),
+      column<&Job::cancel_requested>("cancel_requested"),
+      column<&Job::resume_from>("resume_from"),
+      column<&Job::checkpoint>("checkpoint"),
+      verbatim_json<&Job::summary_json>("summary"),
+      verbatim_json<&Job::spec_json>("spec"),
+  };
+  return columns;
+}
+
+/// "SELECT id, kind, ... FROM jobs": the columns the row reader expects, in its order.
+const std::string& select_jobs() {
+  static const std::string sql = [] {
+    std::string cols;
+    for (const auto& c : job_columns()) cols += std::string(cols.empty() ? "" : ", ") + c.sql;
+    return "SELECT " + cols + " FROM jobs";
+  }();
+  return sql;
+}
 
 Job read_job(const Stmt& s) {
   Job j;
-  j.id = s.i64(0);
-  j.kind = s.text(1);
-  j.name = s.text(2);
-  j.spec_json = s.text(3);
-  j.state = parse_state(s.text(4)).value_or(State::kFailed);
-  j.created_at = s.f64(5);
-  j.queued_at = s.f64(6);
-  j.started_at = s.opt_f64(7);
-  j.finished_at = s.opt_f64(8);
-  j.pid = s.opt_i64(9);
-  j.exit_status = s.opt_i64(10);
-  j.signal = s.opt_i64(11);
-  j.error = s.opt_text(12);
-  j.log_tail = s.opt_text(13);
-  j.progress.fraction = s.f64(14);
-  j.progress.message = s.text(15);
-  j.progress.eta_s = s.opt_f64(16);
-  j.attempt = s.i64(17);
-  j.resume_from = s.opt_text(18);
-  j.checkpoint = s.opt_text(19);
-  j.cancel_requested = s.i64(20) != 0;
-  if (auto sum = s.opt_text(21)) j.summary_json = *sum;
+  int i = 0;
+  for (const auto& c : job_columns()) c.read(s, i++, &j);
   return j;
 }
 
 std::optional<Job> load_job(Db& db, std::int64_t id) {
-  auto s = db.prepare(std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?");
+  auto s = db.prepare(select_jobs() + " WHERE id = ?");
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
   return read_job(s);
 }
 
-template <class T>
-json opt(const std::optional<T>& v) {
-  return v ? json(*v) : json(nullptr);
+// --- the transition table ---------------------------------------------------------------------
+constexpr std::size_t kStates = static_cast<std::size_t>(State::kInterrupted) + 1;
+
+struct ActionRule {
+  Action action;
+  Transition from[kStates];  ///< by the job's state, in State's order
+  const char* refusal;       ///< the conflict's detail; {id} and {state} are replaced
+};
+
+constexpr Transition kRefuse{Effect::kRefuse};
+constexpr Transition kEndCancelled{Effect::kFinish, State::kCancelled};
+constexpr Transition kAskToStop{Effect::kRequestCancel, State::kRunning};
+constexpr Transition kRequeue{Effect::kRequeue, State::kQueued};
+constexpr Transition kRemove{Effect::kRemove};
+
+// clang-format off
+const ActionRule kActionRules[] = {
+  //                 queued         running     succeeded failed    cancelled interrupted
+  {Action::kCancel, {kEndCancelled, kAskToStop, kRefuse,  kRefuse,  kRefuse,  kRefuse},
+   "job {id} already ended ({state})"},
+  {Action::kResume, {kRefuse,       kRefuse,    kRefuse,  kRequeue, kRequeue, kRequeue},
+   "job {id} is {state}; only interrupted, failed or cancelled jobs can be resumed"},
+  {Action::kDelete, {kRefuse,       kRefuse,    kRemove,  kRemove,  kRemove,  kRemove},
+   "job {id} is {state}; only finished jobs can be deleted (cancel it first)"},
+};
+// clang-format on
+
+const ActionRule& rule(Action a) {
+  for (const auto& r : kActionRules)
+    if (r.action == a) return r;
+  throw std::logic_error("no transition rule for action " + std::to_string(static_cast<int>(a)));
+}
+
+std::string replace_all(std::string s, const std::string& from, const std::string& to) {
+  for (auto at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size()))
+    s.replace(at, from.size(), to);
+  return s;
 }
 
 }  // namespace
 
-const char* state_name(State s) {
-  switch (s) {
-    case State::kQueued:
-      return "queued";
-    case State::kRunning:
-      return "running";
-    case State::kSucceeded:
-      return "succeeded";
-    case State::kFailed:
-      return "failed";
-    case State::kCancelled:
-      return "cancelled";
-    case State::kInterrupted:
-      return "interrupted";
-  }
-  return "failed";
-}
-
-std::optional<State> parse_state(const std::string& s) {
-  for (State st : {State::kQueued, State::kRunning, State::kSucceeded, State::kFailed,
-                   State::kCancelled, State::kInterrupted})
-    if (s == state_name(st)) return st;
-  return std::nullopt;
-}
-
 bool is_terminal(State s) { return s != State::kQueued && s != State::kRunning; }
 
-std::string state_list() { return "queued, running, succeeded, failed, cancelled, interrupted"; }
+Transition transition(Action a, State from) {
+  const auto i = static_cast<std::size_t>(from);
+  if (i >= kStates) return {Effect::kRefuse, from};
+  Transition t = rule(a).from[i];
+  if (t.effect == Effect::kRefuse || t.effect == Effect::kRemove) t.to = from;
+  return t;
+}
+
+std::string refusal_message(Action a, std::int64_t id, State from) {
+  return replace_all(replace_all(rule(a).refusal, "{id}", std::to_string(id)), "{state}",
+                     enum_name(from));
+}
 
 double now() {
   using namespace std::chrono;
   return duration<double>(system_clock::now().time_since_epoch()).count();
 }
 
-// The record as JSON text, built field by field: the stored spec and summary (JSON the server
-// wrote itself) are embedded verbatim rather than parsed and dumped again, which is most of the
-// cost of listing jobs.
+// The record as JSON text, field by field in job_columns()' order.
 std::string Job::to_json_text() const {
   std::string out = "{";
-  auto key = [&](const char* k) {
+  for (const auto& c : job_columns()) {
+    if (!c.key) continue;
     if (out.size() > 1) out += ',';
     out += '"';
-    out += k;
+    out += c.key;
     out += "\":";
-  };
-  auto field = [&](const char* k, const json& v) {
-    key(k);
-    out += v.dump(-1, ' ', false, json::error_handler_t::replace);
-  };
-  field("id", id);
-  field("kind", kind);
-  field("name", name);
-  field("state", state_name(state));
-  field("created_at", created_at);
-  field("queued_at", queued_at);
-  field("started_at", opt(started_at));
-  field("finished_at", opt(finished_at));
-  field("progress", {{"fraction", progress.fraction},
-                     {"message", progress.message},
-                     {"eta_s", opt(progress.eta_s)}});
-  field("attempt", attempt);
-  field("pid", opt(pid));
-  field("exit_status", opt(exit_status));
-  field("signal", opt(signal));
-  field("error", opt(error));
-  field("log_tail", opt(log_tail));
-  field("cancel_requested", cancel_requested);
-  field("resume_from", opt(resume_from));
-  field("checkpoint", opt(checkpoint));
-  key("summary");
-  out += summary_json;
-  key("spec");
-  out += spec_json;
+    c.write(*this, &out);
+  }
   return out + "}";
 }
 
@@ -218,7 +289,7 @@ std::int64_t insert_metric(Db& db, std::int64_t job_id, std::int64_t step, const
 
 bool apply_finish(Db& db, std::int64_t job_id, std::initializer_list<State> from, const Finish& f) {
   std::string in;
-  for (State s : from) in += std::string(in.empty() ? "" : ", ") + "'" + state_name(s) + "'";
+  for (State s : from) in += std::string(in.empty() ? "" : ", ") + "'" + enum_name(s) + "'";
   auto s = db.prepare(
       "UPDATE jobs SET state = ?1, finished_at = ?2, error = COALESCE(?3, error), "
       "exit_status = COALESCE(?4, exit_status), signal = COALESCE(?5, signal), "
@@ -227,7 +298,7 @@ bool apply_finish(Db& db, std::int64_t job_id, std::initializer_list<State> from
       "eta_s = CASE WHEN ?1 = 'succeeded' THEN 0.0 ELSE NULL END "
       "WHERE id = ?8 AND state IN (" +
       in + ")");
-  s.bind(1, state_name(f.state)).bind(2, now()).bind(3, f.error).bind(4, f.exit_status);
+  s.bind(1, enum_name(f.state)).bind(2, now()).bind(3, f.error).bind(4, f.exit_status);
   s.bind(5, f.signal).bind(6, f.log_tail);
   if (f.summary)
     s.bind(7, f.summary->dump(-1, ' ', false, json::error_handler_t::replace));
@@ -236,7 +307,7 @@ bool apply_finish(Db& db, std::int64_t job_id, std::initializer_list<State> from
   s.bind(8, job_id);
   s.run();
   if (db.changes() != 1) return false;
-  json ev = {{"state", state_name(f.state)}};
+  json ev = {{"state", enum_name(f.state)}};
   if (f.error) ev["error"] = *f.error;
   if (f.exit_status) ev["exit_status"] = *f.exit_status;
   if (f.signal) ev["signal"] = *f.signal;
@@ -333,7 +404,7 @@ std::optional<State> Store::job_state(std::int64_t id) {
   auto s = c->prepare("SELECT state FROM jobs WHERE id = ?");
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
-  return parse_state(s.text(0));
+  return find_enum<State>(s.text(0));
 }
 
 std::vector<Job> Store::list_jobs(const JobFilter& f, std::int64_t* total) {
@@ -342,7 +413,7 @@ std::vector<Job> Store::list_jobs(const JobFilter& f, std::int64_t* total) {
   if (f.kind) where += " AND kind = ?2";
   auto c = conn();
   auto bind_filters = [&](Stmt& s) {
-    if (f.state) s.bind(1, state_name(*f.state));
+    if (f.state) s.bind(1, enum_name(*f.state));
     if (f.kind) s.bind(2, *f.kind);
   };
   if (total) {
@@ -351,8 +422,7 @@ std::vector<Job> Store::list_jobs(const JobFilter& f, std::int64_t* total) {
     cnt.step();
     *total = cnt.i64(0);
   }
-  auto s = c->prepare(std::string("SELECT ") + kJobColumns + " FROM jobs" + where +
-                      " ORDER BY id DESC LIMIT ?3 OFFSET ?4");
+  auto s = c->prepare(select_jobs() + where + " ORDER BY id DESC LIMIT ?3 OFFSET ?4");
   bind_filters(s);
   s.bind(3, f.limit).bind(4, f.offset);
   std::vector<Job> out;
@@ -371,9 +441,8 @@ std::vector<std::int64_t> Store::queued_jobs(int limit) {
 
 std::vector<Job> Store::jobs_in_state(State st) {
   auto c = conn();
-  auto s =
-      c->prepare(std::string("SELECT ") + kJobColumns + " FROM jobs WHERE state = ? ORDER BY id");
-  s.bind(1, state_name(st));
+  auto s = c->prepare(select_jobs() + " WHERE state = ? ORDER BY id");
+  s.bind(1, enum_name(st));
   std::vector<Job> out;
   while (s.step()) out.push_back(read_job(s));
   return out;
@@ -421,28 +490,50 @@ void Store::record_exit(std::int64_t id, const Finish& f) {
   s.run();
 }
 
+// request_cancel, resume and delete_job do what transition() says for the job's current state,
+// inside one transaction with the read of that state.
+
+namespace {
+[[noreturn]] void unsupported(Action a, const Transition& t) {
+  throw std::logic_error(std::string("the transition table's effect ") +
+                         std::to_string(static_cast<int>(t.effect)) + " is not one " +
+                         enum_name(a) + " can apply");
+}
+}  // namespace
+
 CancelOutcome Store::request_cancel(std::int64_t id, State* state) {
   auto c = conn();
   Txn t(*c);
   auto job = load_job(*c, id);
   if (!job) return CancelOutcome::kNotFound;
   *state = job->state;
-  if (job->state == State::kQueued) {
-    Finish f;
-    f.state = State::kCancelled;
-    apply_finish(*c, id, {State::kQueued}, f);
-    t.commit();
-    *state = State::kCancelled;
-    return CancelOutcome::kCancelledQueued;
+  const Transition tr = transition(Action::kCancel, job->state);
+  switch (tr.effect) {
+    case Effect::kRefuse:
+      return CancelOutcome::kTerminal;
+    case Effect::kFinish: {
+      Finish f;
+      f.state = tr.to;
+      apply_finish(*c, id, {job->state}, f);
+      t.commit();
+      *state = tr.to;
+      return CancelOutcome::kCancelledQueued;
+    }
+    case Effect::kRequestCancel: {
+      if (job->cancel_requested) return CancelOutcome::kAlreadyRequested;
+      auto s = c->prepare("UPDATE jobs SET cancel_requested = 1 WHERE id = ?");
+      s.bind(1, id);
+      s.run();
+      insert_event(*c, id, "state", now(),
+                   {{"state", enum_name(tr.to)}, {"cancel_requested", true}});
+      t.commit();
+      return CancelOutcome::kRequested;
+    }
+    case Effect::kRequeue:
+    case Effect::kRemove:
+      break;
   }
-  if (job->state != State::kRunning) return CancelOutcome::kTerminal;
-  if (job->cancel_requested) return CancelOutcome::kAlreadyRequested;
-  auto s = c->prepare("UPDATE jobs SET cancel_requested = 1 WHERE id = ?");
-  s.bind(1, id);
-  s.run();
-  insert_event(*c, id, "state", now(), {{"state", "running"}, {"cancel_requested", true}});
-  t.commit();
-  return CancelOutcome::kRequested;
+  unsupported(Action::kCancel, tr);
 }
 
 ResumeOutcome Store::resume(std::int64_t id, State* state) {
@@ -451,20 +542,21 @@ ResumeOutcome Store::resume(std::int64_t id, State* state) {
   auto job = load_job(*c, id);
   if (!job) return ResumeOutcome::kNotFound;
   *state = job->state;
-  if (job->state != State::kInterrupted && job->state != State::kFailed &&
-      job->state != State::kCancelled)
-    return ResumeOutcome::kNotResumable;
+  const Transition tr = transition(Action::kResume, job->state);
+  if (tr.effect == Effect::kRefuse) return ResumeOutcome::kNotResumable;
+  if (tr.effect != Effect::kRequeue) unsupported(Action::kResume, tr);
   auto s = c->prepare(
-      "UPDATE jobs SET state = 'queued', queued_at = ?, attempt = attempt + 1, "
+      "UPDATE jobs SET state = ?, queued_at = ?, attempt = attempt + 1, "
       "resume_from = checkpoint, finished_at = NULL, pid = NULL, exit_status = NULL, "
       "signal = NULL, error = NULL, log_tail = NULL, cancel_requested = 0 WHERE id = ?");
-  s.bind(1, now()).bind(2, id);
+  s.bind(1, enum_name(tr.to)).bind(2, now()).bind(3, id);
   s.run();
-  insert_event(
-      *c, id, "state", now(),
-      {{"state", "queued"}, {"attempt", job->attempt + 1}, {"resume_from", opt(job->checkpoint)}});
+  insert_event(*c, id, "state", now(),
+               {{"state", enum_name(tr.to)},
+                {"attempt", job->attempt + 1},
+                {"resume_from", json_value(job->checkpoint)}});
   t.commit();
-  *state = State::kQueued;
+  *state = tr.to;
   return ResumeOutcome::kQueued;
 }
 
@@ -475,7 +567,9 @@ DeleteOutcome Store::delete_job(std::int64_t id, State* state) {
     auto job = load_job(*c, id);
     if (!job) return DeleteOutcome::kNotFound;
     *state = job->state;
-    if (!is_terminal(job->state)) return DeleteOutcome::kNotTerminal;
+    const Transition tr = transition(Action::kDelete, job->state);
+    if (tr.effect == Effect::kRefuse) return DeleteOutcome::kNotTerminal;
+    if (tr.effect != Effect::kRemove) unsupported(Action::kDelete, tr);
     auto s = c->prepare("DELETE FROM jobs WHERE id = ?");
     s.bind(1, id);
     s.run();

@@ -27,12 +27,40 @@ namespace reorient::store {
 
 namespace fs = std::filesystem;
 
+/// A job's state. The names (the API's "state" values, the jobs table's state column) are
+/// declared once, here: enum_name(s), find_enum<State>(name) and enum_name_join<State>()
+/// ("queued, running, ...") convert (engine/core/config.h).
 enum class State { kQueued, kRunning, kSucceeded, kFailed, kCancelled, kInterrupted };
-const char* state_name(State s);
-std::optional<State> parse_state(const std::string& s);
+REORIENT_ENUM_NAMES(State, {State::kQueued, "queued"}, {State::kRunning, "running"},
+                    {State::kSucceeded, "succeeded"}, {State::kFailed, "failed"},
+                    {State::kCancelled, "cancelled"}, {State::kInterrupted, "interrupted"})
 bool is_terminal(State s);
-/// "queued, running, ..." for error messages.
-std::string state_list();
+
+// --- what cancel, resume and delete may do, by the job's state ------------------------------
+enum class Action { kCancel, kResume, kDelete };
+REORIENT_ENUM_NAMES(Action, {Action::kCancel, "cancel"}, {Action::kResume, "resume"},
+                    {Action::kDelete, "delete"})
+
+/// What an action does to a job in one state.
+enum class Effect {
+  kRefuse,         ///< not allowed: a conflict, refusal_message() says why
+  kFinish,         ///< the job ends now in `to` (a queued job cancelled before it ran)
+  kRequestCancel,  ///< a running job is asked to stop; it stays running until it does
+  kRequeue,        ///< queued again (`to`) as the next attempt, from its last checkpoint
+  kRemove,         ///< the job's rows and run directory are deleted
+};
+
+struct Transition {
+  Effect effect = Effect::kRefuse;
+  State to = State::kQueued;  ///< the state afterwards (kRefuse: unchanged, kRemove: the last)
+};
+
+/// The one table of which action is allowed from which state (store.cpp): the store's
+/// request_cancel / resume / delete_job and the handlers' conflict messages both read it.
+Transition transition(Action a, State from);
+/// Why `a` is refused for job `id` in state `from`: the API's 409 detail, e.g.
+/// "job 7 already ended (succeeded)".
+std::string refusal_message(Action a, std::int64_t id, State from);
 
 /// Seconds since the Unix epoch.
 double now();
@@ -107,6 +135,8 @@ struct SnapshotInfo {
   std::string kind, name, mime;
   std::string path;  ///< relative to the run directory
   double time = 0;
+  /// {"sid", "kind", "name", "step", "mime", "size", "time"}: the snapshot event's data and,
+  /// with the payload's URL the handlers add, an entry of GET /api/jobs/{id}/snapshots.
   json to_json() const;
 };
 

@@ -10,6 +10,7 @@
 #include "engine/core/fs.h"
 #include "engine/jobs/registry.h"
 #include "server/client.h"
+#include "server/handlers.h"
 #include "server/job_writer.h"
 #include "server/problem.h"
 #include "server/request_guard.h"
@@ -72,6 +73,207 @@ TEST(Store, JobStateMachineAndIdempotency) {
   for (const auto& e : s.events_after(b.id, 0, 100)) states.push_back(e.data["state"]);
   EXPECT_EQ(states, (std::vector<std::string>{"queued", "cancelled"}));
   fs::remove_all(d);
+}
+
+TEST(Store, StateNamesRoundTrip) {
+  const std::vector<std::pair<State, std::string>> expected = {
+      {State::kQueued, "queued"},       {State::kRunning, "running"},
+      {State::kSucceeded, "succeeded"}, {State::kFailed, "failed"},
+      {State::kCancelled, "cancelled"}, {State::kInterrupted, "interrupted"}};
+  ASSERT_EQ(enum_names(State{}).size(), expected.size());
+  for (const auto& [state, name] : expected) {
+    EXPECT_EQ(enum_name(state), name);
+    EXPECT_EQ(find_enum<State>(name), state) << name;
+    EXPECT_EQ(store::is_terminal(state), state != State::kQueued && state != State::kRunning);
+  }
+  EXPECT_FALSE(find_enum<State>("Queued"));
+  EXPECT_FALSE(find_enum<State>(""));
+  // What GET /api/jobs?state=bogus lists.
+  EXPECT_EQ(enum_name_join<State>(), "queued, running, succeeded, failed, cancelled, interrupted");
+}
+
+// The documented outcome of every (action, state) pair: cancel ends a queued job and asks a
+// running one to stop; resume requeues interrupted, failed or cancelled jobs; delete removes
+// finished ones. Everything else is a conflict with the message the API has always sent.
+TEST(Store, TransitionTableGivesEveryActionAndStateItsOutcome) {
+  using store::Action;
+  using store::Effect;
+  struct Row {
+    Action action;
+    State from;
+    Effect effect;
+    State to;
+  };
+  const std::vector<Row> rows = {
+      {Action::kCancel, State::kQueued, Effect::kFinish, State::kCancelled},
+      {Action::kCancel, State::kRunning, Effect::kRequestCancel, State::kRunning},
+      {Action::kCancel, State::kSucceeded, Effect::kRefuse, State::kSucceeded},
+      {Action::kCancel, State::kFailed, Effect::kRefuse, State::kFailed},
+      {Action::kCancel, State::kCancelled, Effect::kRefuse, State::kCancelled},
+      {Action::kCancel, State::kInterrupted, Effect::kRefuse, State::kInterrupted},
+      {Action::kResume, State::kQueued, Effect::kRefuse, State::kQueued},
+      {Action::kResume, State::kRunning, Effect::kRefuse, State::kRunning},
+      {Action::kResume, State::kSucceeded, Effect::kRefuse, State::kSucceeded},
+      {Action::kResume, State::kFailed, Effect::kRequeue, State::kQueued},
+      {Action::kResume, State::kCancelled, Effect::kRequeue, State::kQueued},
+      {Action::kResume, State::kInterrupted, Effect::kRequeue, State::kQueued},
+      {Action::kDelete, State::kQueued, Effect::kRefuse, State::kQueued},
+      {Action::kDelete, State::kRunning, Effect::kRefuse, State::kRunning},
+      {Action::kDelete, State::kSucceeded, Effect::kRemove, State::kSucceeded},
+      {Action::kDelete, State::kFailed, Effect::kRemove, State::kFailed},
+      {Action::kDelete, State::kCancelled, Effect::kRemove, State::kCancelled},
+      {Action::kDelete, State::kInterrupted, Effect::kRemove, State::kInterrupted},
+  };
+  ASSERT_EQ(rows.size(), enum_names(Action{}).size() * enum_names(State{}).size());
+  for (const auto& r : rows) {
+    const auto t = store::transition(r.action, r.from);
+    const std::string what = std::string(enum_name(r.action)) + " from " + enum_name(r.from);
+    EXPECT_EQ(t.effect, r.effect) << what;
+    EXPECT_EQ(t.to, r.to) << what;
+  }
+  EXPECT_EQ(store::refusal_message(Action::kCancel, 7, State::kSucceeded),
+            "job 7 already ended (succeeded)");
+  EXPECT_EQ(store::refusal_message(Action::kResume, 12, State::kRunning),
+            "job 12 is running; only interrupted, failed or cancelled jobs can be resumed");
+  EXPECT_EQ(store::refusal_message(Action::kDelete, 3, State::kQueued),
+            "job 3 is queued; only finished jobs can be deleted (cancel it first)");
+}
+
+// The store's cancel / resume / delete do what the table says, for a job in every state.
+TEST(Store, ActionsFollowTheTransitionTable) {
+  using store::Action;
+  using store::Effect;
+  const fs::path d = fresh_dir("actions");
+  store::Store s(d);
+  auto job_in = [&](State st) {
+    const auto id = s.create_job(sample_spec(10), std::nullopt, "").id;
+    if (st == State::kQueued) return id;
+    EXPECT_TRUE(s.mark_running(id));
+    if (st == State::kRunning) return id;
+    store::Finish f;
+    f.state = st;
+    EXPECT_TRUE(s.finish(id, {State::kRunning}, f));
+    return id;
+  };
+  for (const auto& [from, from_name] : enum_names(State{})) {
+    {
+      const auto id = job_in(from);
+      const auto t = store::transition(Action::kCancel, from);
+      State st;
+      const auto out = s.request_cancel(id, &st);
+      switch (t.effect) {
+        case Effect::kFinish:
+          EXPECT_EQ(out, store::CancelOutcome::kCancelledQueued) << from_name;
+          break;
+        case Effect::kRequestCancel:
+          EXPECT_EQ(out, store::CancelOutcome::kRequested) << from_name;
+          EXPECT_TRUE(s.job(id)->cancel_requested);
+          break;
+        default:
+          EXPECT_EQ(out, store::CancelOutcome::kTerminal) << from_name;
+      }
+      EXPECT_EQ(st, t.to) << from_name;
+      EXPECT_EQ(s.job(id)->state, t.to) << from_name;
+    }
+    {
+      const auto id = job_in(from);
+      const auto t = store::transition(Action::kResume, from);
+      State st;
+      const auto out = s.resume(id, &st);
+      EXPECT_EQ(out, t.effect == Effect::kRequeue ? store::ResumeOutcome::kQueued
+                                                  : store::ResumeOutcome::kNotResumable)
+          << from_name;
+      EXPECT_EQ(st, t.to) << from_name;
+      EXPECT_EQ(s.job(id)->state, t.to) << from_name;
+      EXPECT_EQ(s.job(id)->attempt, t.effect == Effect::kRequeue ? 1 : 0) << from_name;
+    }
+    {
+      const auto id = job_in(from);
+      const auto t = store::transition(Action::kDelete, from);
+      State st;
+      const auto out = s.delete_job(id, &st);
+      EXPECT_EQ(st, from) << from_name;
+      EXPECT_EQ(out, t.effect == Effect::kRemove ? store::DeleteOutcome::kDeleted
+                                                 : store::DeleteOutcome::kNotTerminal)
+          << from_name;
+      EXPECT_EQ(s.job(id).has_value(), t.effect != Effect::kRemove) << from_name;
+    }
+  }
+  fs::remove_all(d);
+}
+
+// The job record's fields, in order, with the values of the columns they come from.
+TEST(Store, JobRecordHasEveryColumnInOrder) {
+  const fs::path d = fresh_dir("record");
+  store::Store s(d);
+  const auto id = s.create_job(sample_spec(10), std::nullopt, "").id;
+  ASSERT_TRUE(s.mark_running(id));
+  s.set_pid(id, 4242);
+  store::Finish f;
+  f.state = State::kFailed;
+  f.error = "it broke";
+  f.exit_status = 3;
+  f.log_tail = "last line";
+  f.summary = json{{"loss", 0.5}};
+  ASSERT_TRUE(s.finish(id, {State::kRunning}, f));
+  const auto job = s.job(id);
+  ASSERT_TRUE(job);
+  const json j = job->to_json();
+  std::vector<std::string> keys;
+  for (auto it = j.begin(); it != j.end(); ++it) keys.push_back(it.key());
+  EXPECT_EQ(keys, (std::vector<std::string>{"id", "kind", "name", "state", "created_at",
+                                            "queued_at", "started_at", "finished_at", "progress",
+                                            "attempt", "pid", "exit_status", "signal", "error",
+                                            "log_tail", "cancel_requested", "resume_from",
+                                            "checkpoint", "summary", "spec"}));
+  EXPECT_EQ(j["id"], id);
+  EXPECT_EQ(j["kind"], "assets.sample");
+  EXPECT_EQ(j["state"], "failed");
+  EXPECT_EQ(j["pid"], 4242);
+  EXPECT_EQ(j["exit_status"], 3);
+  EXPECT_TRUE(j["signal"].is_null());
+  EXPECT_EQ(j["error"], "it broke");
+  EXPECT_EQ(j["log_tail"], "last line");
+  EXPECT_EQ(j["cancel_requested"], false);
+  EXPECT_EQ(j["progress"], json::parse(R"({"fraction": 0.0, "message": "", "eta_s": null})"));
+  EXPECT_EQ(j["summary"], *f.summary);
+  EXPECT_EQ(j["spec"], sample_spec(10).to_json());
+  EXPECT_EQ(j["started_at"], *job->started_at);
+  EXPECT_EQ(job->to_json_text(), j.dump());
+  // A job listed is the same record.
+  std::int64_t total = 0;
+  const auto listed = s.list_jobs({}, &total);
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_EQ(listed[0].to_json_text(), job->to_json_text());
+  fs::remove_all(d);
+}
+
+// The handlers, not the store, say where a snapshot's payload is served.
+TEST(Store, SnapshotUrlsComeFromTheHandlers) {
+  EXPECT_EQ(api::snapshot_url(3, 9, "cloud", "pair"), "/api/jobs/3/clouds/9");
+  EXPECT_EQ(api::snapshot_url(3, 9, "frame", "cam front/1"),
+            "/api/jobs/3/frames/latest?name=cam%20front%2F1");
+  EXPECT_FALSE(api::snapshot_url(3, 9, "plot", "loss"));
+  EXPECT_EQ(api::job_url(5), "/api/jobs/5");
+  EXPECT_EQ(api::artifact_url(5, "checkpoints/latest.pt"),
+            "/api/jobs/5/artifacts/checkpoints/latest.pt");
+  store::SnapshotInfo info;
+  info.id = 9;
+  info.job_id = 3;
+  info.kind = "cloud";
+  info.name = "pair";
+  EXPECT_FALSE(info.to_json().contains("url"));
+  const json shown = api::snapshot_json(info);
+  EXPECT_EQ(shown.dump(), R"({"sid":9,"kind":"cloud","name":"pair","step":0,"mime":"","size":0,)"
+                          R"("time":0.0,"url":"/api/jobs/3/clouds/9"})");
+  json event = info.to_json();  // a snapshot event's data as stored
+  api::add_snapshot_url(3, &event);
+  EXPECT_EQ(event, shown);
+  api::add_snapshot_url(3, &event);  // events of older servers carry the URL already
+  EXPECT_EQ(event, shown);
+  json odd = {{"kind", "cloud"}};
+  api::add_snapshot_url(3, &odd);
+  EXPECT_FALSE(odd.contains("url"));
 }
 
 TEST(Store, JobWriterCommitsThousandsOfMetricsPerSecondInBatches) {
