@@ -73,8 +73,7 @@ void run_assets_sample(const AssetsSampleConfig& config, RunContext& ctx) {
   ctx.progress(0.5, "writing cloud.ply");
 
   const std::filesystem::path dir = ctx.artifacts_dir();
-  write_ply(dir / "cloud.ply", cloud,
-            config.ply_format == "ascii" ? PlyFormat::kAscii : PlyFormat::kBinary);
+  write_ply(dir / "cloud.ply", cloud, config.ply_format);
   ctx.artifact("cloud.ply");
   ctx.progress(0.7, "rendering preview.png");
 

@@ -10,6 +10,7 @@
 #include "engine/assets/objects.h"
 #include "engine/core/config.h"
 #include "engine/core/run_context.h"
+#include "engine/geometry/ply.h"
 
 namespace reorient {
 
@@ -20,7 +21,7 @@ struct AssetsSampleConfig {
   int seed = 0;
   int num_points = 1024;
   bool normalise = false;
-  std::string ply_format = "binary";
+  PlyFormat ply_format = PlyFormat::kBinary;
   int preview_size = 480;
 
   template <class V>
@@ -35,8 +36,7 @@ struct AssetsSampleConfig {
     v("num_points", num_points, "points sampled on the surface (area-weighted)",
       Rule().ge(1).le(1'000'000));
     v("normalise", normalise, "centre on the centroid and scale into the unit sphere");
-    v("ply_format", ply_format, "encoding of artifacts/cloud.ply",
-      Rule().one_of({"binary", "ascii"}));
+    v("ply_format", ply_format, "encoding of artifacts/cloud.ply");
     v("preview_size", preview_size, "width and height of artifacts/preview.png (pixels)",
       Rule().ge(64).le(2048));
   }

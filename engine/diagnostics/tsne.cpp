@@ -305,7 +305,8 @@ TsneResult tsne(const Eigen::MatrixXd& X, const TsneOptions& o, const TsneCallba
   if (o.iterations < 1) bad("iterations", "must be >= 1");
   if (o.early_exaggeration < 1) bad("early_exaggeration", "must be >= 1");
   if (o.learning_rate && !(*o.learning_rate > 0)) bad("learning_rate", "must be > 0");
-  if (o.init != "random" && o.init != "pca") bad("init", "must be \"random\" or \"pca\"");
+  if (o.init != TsneInit::kRandom && o.init != TsneInit::kPca)
+    bad("init", "must be \"random\" or \"pca\"");
   if (o.report_every < 1) bad("report_every", "must be >= 1");
 
   TsneResult r;
@@ -318,7 +319,7 @@ TsneResult tsne(const Eigen::MatrixXd& X, const TsneOptions& o, const TsneCallba
   r.learning_rate = o.learning_rate ? *o.learning_rate
                                     : std::max(n / o.early_exaggeration / 4.0, 50.0);
   Eigen::MatrixXd Y(n, 2);
-  if (o.init == "pca") {
+  if (o.init == TsneInit::kPca) {
     Y = pca_init(X);
   } else {
     Rng rng(o.seed);

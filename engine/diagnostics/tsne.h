@@ -25,7 +25,7 @@
 //
 // Example:
 //   diagnostics::TsneOptions opt;            // perplexity 30, theta 0.5, 1000 iterations
-//   opt.init = "pca";
+//   opt.init = TsneInit::kPca;
 //   auto r = diagnostics::tsne(X, opt);      // X (n, d); r.embedding (n, 2); r.kl per 50 its
 #pragma once
 
@@ -42,6 +42,11 @@
 
 namespace reorient::diagnostics {
 
+/// Initial layout of t-SNE: N(0, 1e-4^2) from the seed, or the scaled first two principal
+/// components.
+enum class TsneInit { kRandom, kPca };
+REORIENT_ENUM_NAMES(TsneInit, {TsneInit::kRandom, "random"}, {TsneInit::kPca, "pca"})
+
 struct TsneOptions {
   double perplexity = 30;
   double theta = 0.5;
@@ -52,7 +57,7 @@ struct TsneOptions {
   double final_momentum = 0.8;
   int momentum_switch = 250;
   std::optional<double> learning_rate = 200.0;  ///< nullopt = "auto"
-  std::string init = "random";
+  TsneInit init = TsneInit::kRandom;
   std::uint64_t seed = 1;
   int report_every = 50;
 
@@ -72,7 +77,7 @@ struct TsneOptions {
     v("momentum_switch", momentum_switch, "iteration where the momentum switches", Rule().ge(0));
     v("learning_rate", learning_rate, "step size; null = auto (max(n / exaggeration / 4, 50))",
       Rule().gt(0));
-    v("init", init, "initial layout", Rule().one_of({"random", "pca"}));
+    v("init", init, "initial layout");
     v("seed", seed, "seed of the random initialisation");
     v("report_every", report_every, "KL divergence reported every N iterations", Rule().ge(1));
   }

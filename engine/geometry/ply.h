@@ -12,12 +12,14 @@
 #include <stdexcept>
 #include <string>
 
+#include "engine/core/config.h"
 #include "engine/geometry/mesh.h"
 #include "engine/geometry/point_cloud.h"
 
 namespace reorient {
 
 enum class PlyFormat { kBinary, kAscii };
+REORIENT_ENUM_NAMES(PlyFormat, {PlyFormat::kBinary, "binary"}, {PlyFormat::kAscii, "ascii"})
 
 /// Thrown for unreadable or malformed files; the message names the file and what is wrong.
 struct PlyError : std::runtime_error {

@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "engine/core/config.h"
 #include "engine/core/rng.h"
 #include "engine/geometry/so3.h"
 
@@ -85,6 +86,8 @@ enum class OcclusionMode {
   kPlane,        ///< remove the points beyond a plane with a uniformly random normal
   kVisibleSide,  ///< keep what a camera in a random direction sees: drop the far side along it
 };
+REORIENT_ENUM_NAMES(OcclusionMode, {OcclusionMode::kPlane, "plane"},
+                    {OcclusionMode::kVisibleSide, "visible_side"})
 /// One-sided occlusion of the curriculum: remove `fraction` (in [0, 1)) of the points, those
 /// farthest along a uniformly random direction (plane cut), or those on the side facing away
 /// from a random viewpoint (visible-side cut). At least one point is kept.

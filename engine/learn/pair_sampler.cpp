@@ -45,9 +45,7 @@ PointCloud make_cloud(const ObjectModel& obj, const so3::Quat& q, int n, bool oc
     const auto dense = static_cast<std::size_t>(std::ceil(n / std::max(1e-3, 1.0 - f))) + 8;
     PointCloud full = sample_surface(obj.mesh, dense, rng);
     rotate(&full, q);
-    const OcclusionMode mode =
-        occ.mode == "visible_side" ? OcclusionMode::kVisibleSide : OcclusionMode::kPlane;
-    cloud = resample(occlude(full, f, mode, rng), n, rng);
+    cloud = resample(occlude(full, f, occ.mode, rng), n, rng);
   } else {
     cloud = sample_surface(obj.mesh, n, rng);
     rotate(&cloud, q);

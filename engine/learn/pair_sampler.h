@@ -20,13 +20,14 @@
 #include "engine/assets/objects.h"
 #include "engine/core/config.h"
 #include "engine/core/rng.h"
+#include "engine/geometry/point_cloud.h"
 
 namespace reorient::learn {
 
 struct OcclusionConfig {
   double min_fraction = 0.2;  ///< fraction of the points an occlusion removes, lower bound
   double max_fraction = 0.5;
-  std::string mode = "plane";
+  OcclusionMode mode = OcclusionMode::kPlane;
 
   template <class V>
   void visit(V& v) {
@@ -34,8 +35,8 @@ struct OcclusionConfig {
       Rule().ge(0).lt(1));
     v("max_fraction", max_fraction, "largest fraction of the cloud an occlusion removes",
       Rule().ge(0).lt(1));
-    v("mode", mode, "plane: cut beyond a random plane; visible_side: keep what a random camera sees",
-      Rule().one_of({"plane", "visible_side"}));
+    v("mode", mode,
+      "plane: cut beyond a random plane; visible_side: keep what a random camera sees");
   }
   void validate(const std::string& path) const {
     if (max_fraction < min_fraction)

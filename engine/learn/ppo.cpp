@@ -38,7 +38,7 @@ torch::Tensor value_loss(const torch::Tensor& values, const torch::Tensor& old_v
 }
 
 double adapt_learning_rate(double lr, double kl, const PpoAlgoConfig& cfg) {
-  if (cfg.schedule != "adaptive") return lr;
+  if (cfg.schedule != LrSchedule::kAdaptive) return lr;
   if (kl > cfg.kl_high * cfg.desired_kl) return std::max(cfg.min_lr, lr / cfg.lr_factor);
   if (kl > 0.0 && kl < cfg.kl_low * cfg.desired_kl) return std::min(cfg.max_lr, lr * cfg.lr_factor);
   return lr;
@@ -75,7 +75,7 @@ UpdateStats Ppo::update(const RolloutStorage& storage, torch::Generator gen) {
         kl = ActorCriticImpl::kl(mb.old_mean, mb.old_std, mean, std).mean().item<double>();
       }
       if (n == 0) s.kl_start = kl;
-      if (cfg_.schedule == "adaptive") set_learning_rate(adapt_learning_rate(lr_, kl, cfg_));
+      if (cfg_.schedule == LrSchedule::kAdaptive) set_learning_rate(adapt_learning_rate(lr_, kl, cfg_));
 
       auto adv = mb.advantages;
       if (cfg_.normalize_advantage_per_mini_batch)

@@ -15,16 +15,29 @@
 
 namespace reorient::learn {
 
+/// Hidden-layer activation of the actor and critic MLPs.
+enum class Activation { kElu, kRelu, kTanh };
+REORIENT_ENUM_NAMES(Activation, {Activation::kElu, "elu"}, {Activation::kRelu, "relu"},
+                    {Activation::kTanh, "tanh"})
+
+/// How the state-independent action std is parameterised (PolicyNetConfig::std_type).
+enum class StdType { kScalar, kLog };
+REORIENT_ENUM_NAMES(StdType, {StdType::kScalar, "scalar"}, {StdType::kLog, "log"})
+
+/// Learning-rate schedule of the PPO update.
+enum class LrSchedule { kAdaptive, kFixed };
+REORIENT_ENUM_NAMES(LrSchedule, {LrSchedule::kAdaptive, "adaptive"}, {LrSchedule::kFixed, "fixed"})
+
 /// Actor and critic MLPs and the Gaussian policy head.
 struct PolicyNetConfig {
   std::vector<int> actor_hidden = {1024, 512, 256, 128};
   std::vector<int> critic_hidden = {1024, 512, 256, 128};
-  std::string activation = "elu";
+  Activation activation = Activation::kElu;
   /// Initial action standard deviation (state-independent, one per action dimension).
   double init_std = 1.0;
   /// "scalar": the std itself is the learnable parameter (RSL-RL's default std_type);
   /// "log": log-std is learned (std = exp(param)).
-  std::string std_type = "scalar";
+  StdType std_type = StdType::kScalar;
   /// Floor of the std in "scalar" mode (RSL-RL's std_range lower bound): keeps it positive.
   double min_std = 1e-6;
   /// Empirical observation normalisation of actor and critic inputs (RSL-RL
@@ -35,9 +48,9 @@ struct PolicyNetConfig {
   void visit(V& v) {
     v("actor_hidden", actor_hidden, "actor MLP hidden widths", Rule().non_empty().gt(0));
     v("critic_hidden", critic_hidden, "critic MLP hidden widths", Rule().non_empty().gt(0));
-    v("activation", activation, "hidden activation", Rule().one_of({"elu", "relu", "tanh"}));
+    v("activation", activation, "hidden activation");
     v("init_std", init_std, "initial action std", Rule().gt(0));
-    v("std_type", std_type, "learned std parameterisation", Rule().one_of({"scalar", "log"}));
+    v("std_type", std_type, "learned std parameterisation");
     v("min_std", min_std, "lower clamp of the action std", Rule().gt(0));
     v("obs_normalization", obs_normalization, "running mean/var normalisation of observations");
   }
@@ -59,7 +72,7 @@ struct PpoAlgoConfig {
   int num_learning_epochs = 5;
   int num_mini_batches = 4;
   double learning_rate = 5e-4;
-  std::string schedule = "adaptive";
+  LrSchedule schedule = LrSchedule::kAdaptive;
   double desired_kl = 0.016;
   /// Adaptive rule: lr /= lr_factor when KL > kl_high * desired_kl, lr *= lr_factor when
   /// 0 < KL < kl_low * desired_kl; lr stays in [min_lr, max_lr].
@@ -83,7 +96,7 @@ struct PpoAlgoConfig {
     v("num_learning_epochs", num_learning_epochs, "passes over each rollout", Rule().ge(1));
     v("num_mini_batches", num_mini_batches, "mini-batches per pass", Rule().ge(1));
     v("learning_rate", learning_rate, "initial Adam learning rate", Rule().gt(0));
-    v("schedule", schedule, "learning-rate schedule", Rule().one_of({"adaptive", "fixed"}));
+    v("schedule", schedule, "learning-rate schedule");
     v("desired_kl", desired_kl, "target KL of the adaptive schedule", Rule().gt(0));
     v("kl_high", kl_high, "decrease lr above kl_high * desired_kl", Rule().gt(1));
     v("kl_low", kl_low, "increase lr below kl_low * desired_kl", Rule().gt(0).lt(1));
@@ -99,7 +112,7 @@ struct PpoAlgoConfig {
     if (min_lr > max_lr)
       throw ConfigError(path + ".min_lr", "must not exceed max_lr (" +
                                               config::detail::format_number(max_lr) + ")");
-    if (schedule == "adaptive" && (learning_rate < min_lr || learning_rate > max_lr))
+    if (schedule == LrSchedule::kAdaptive && (learning_rate < min_lr || learning_rate > max_lr))
       throw ConfigError(path + ".learning_rate",
                         "must lie in [min_lr, max_lr] = [" + config::detail::format_number(min_lr) +
                             ", " + config::detail::format_number(max_lr) +

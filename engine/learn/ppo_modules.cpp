@@ -3,23 +3,21 @@
 #include <cmath>
 
 #include "engine/core/error.h"
+#include "engine/core/numbers.h"
 
 namespace reorient::learn {
 
 MlpImpl::MlpImpl(int in_dim, const std::vector<int>& hidden, int out_dim,
-                 const std::string& activation) {
+                 Activation activation) {
   REORIENT_CHECK(in_dim > 0 && out_dim > 0, "MLP dims must be positive");
   int prev = in_dim;
   for (int h : hidden) {
     net_->push_back(torch::nn::Linear(prev, h));
-    if (activation == "elu") {
-      net_->push_back(torch::nn::ELU());
-    } else if (activation == "relu") {
-      net_->push_back(torch::nn::ReLU());
-    } else if (activation == "tanh") {
-      net_->push_back(torch::nn::Tanh());
-    } else {
-      REORIENT_CHECK(false, "unknown activation " + activation);
+    switch (activation) {
+      case Activation::kElu: net_->push_back(torch::nn::ELU()); break;
+      case Activation::kRelu: net_->push_back(torch::nn::ReLU()); break;
+      case Activation::kTanh: net_->push_back(torch::nn::Tanh()); break;
+      default: REORIENT_CHECK(false, std::string("unknown activation ") + enum_name(activation));
     }
     prev = h;
   }
@@ -62,7 +60,7 @@ ActorCriticImpl::ActorCriticImpl(int actor_dim, int critic_dim, int num_actions,
   critic_ = register_module("critic", Mlp(critic_dim, cfg.critic_hidden, 1, cfg.activation));
   actor_norm_ = register_module("actor_obs_normalizer", EmpiricalNormalization(actor_dim));
   critic_norm_ = register_module("critic_obs_normalizer", EmpiricalNormalization(critic_dim));
-  if (cfg.std_type == "scalar") {
+  if (cfg.std_type == StdType::kScalar) {
     std_param_ = register_parameter("std", torch::full({num_actions}, cfg.init_std));
   } else {
     std_param_ = register_parameter("log_std", torch::full({num_actions}, std::log(cfg.init_std)));
@@ -70,7 +68,7 @@ ActorCriticImpl::ActorCriticImpl(int actor_dim, int critic_dim, int num_actions,
 }
 
 torch::Tensor ActorCriticImpl::action_std() const {
-  if (cfg_.std_type == "scalar") return std_param_.clamp_min(cfg_.min_std);
+  if (cfg_.std_type == StdType::kScalar) return std_param_.clamp_min(cfg_.min_std);
   return std_param_.exp();
 }
 
@@ -110,13 +108,13 @@ std::vector<torch::Tensor> ActorCriticImpl::critic_parameters() const {
 
 torch::Tensor ActorCriticImpl::log_prob(const torch::Tensor& mean, const torch::Tensor& std,
                                         const torch::Tensor& actions) {
-  const double half_log_2pi = 0.5 * std::log(2.0 * M_PI);
+  const double half_log_2pi = 0.5 * std::log(2.0 * kPi);
   const auto z = (actions - mean) / std;
   return (-0.5 * z * z - std.log() - half_log_2pi).sum(-1);
 }
 
 torch::Tensor ActorCriticImpl::entropy(const torch::Tensor& std) {
-  return (0.5 + 0.5 * std::log(2.0 * M_PI) + std.log()).sum(-1);
+  return (0.5 + 0.5 * std::log(2.0 * kPi) + std.log()).sum(-1);
 }
 
 torch::Tensor ActorCriticImpl::kl(const torch::Tensor& mean_old, const torch::Tensor& std_old,

@@ -19,7 +19,7 @@ namespace reorient::learn {
 /// Linear layers with `activation` between them; no activation after the last.
 class MlpImpl : public torch::nn::Module {
  public:
-  MlpImpl(int in_dim, const std::vector<int>& hidden, int out_dim, const std::string& activation);
+  MlpImpl(int in_dim, const std::vector<int>& hidden, int out_dim, Activation activation);
   torch::Tensor forward(const torch::Tensor& x);  ///< (B, in) -> (B, out)
 
  private:

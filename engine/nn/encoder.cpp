@@ -60,8 +60,9 @@ void EncoderConfig::validate(const std::string& path) const {
     }
     validate_stage(stages[i], index_path(path, "stages", i), expected, reason);
   }
-  if (pooling != "mean" && pooling != "max")
-    throw ConfigError(path + ".pooling", "must be one of [mean, max], got \"" + pooling + "\"");
+  if (!find_enum<Pooling>(enum_name(pooling)))  // a value cast from outside the list
+    throw ConfigError(path + ".pooling", "must be one of [" + enum_name_join<Pooling>() +
+                                             "], got value " + std::to_string(int(pooling)));
   if (head.empty()) throw ConfigError(path + ".head", "must not be empty");
   for (std::size_t j = 0; j < head.size(); ++j)
     if (head[j] <= 0)
@@ -254,7 +255,7 @@ torch::Tensor PointNet2EncoderImpl::forward(const torch::Tensor& points) {
   torch::Tensor features;
   if (config_.in_channels > 3) features = x.narrow(2, 3, config_.in_channels - 3).contiguous();
   for (auto& stage : stages_) std::tie(xyz, features) = stage->forward(xyz, features);
-  const torch::Tensor global = config_.pooling == "max" ? features.amax(1) : features.mean(1);
+  const torch::Tensor global = config_.pooling == Pooling::kMax ? features.amax(1) : features.mean(1);
   return head_->forward(global);
 }
 

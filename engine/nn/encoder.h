@@ -69,6 +69,10 @@
 
 namespace reorient::nn {
 
+/// Global pooling over the last stage's points.
+enum class Pooling { kMean, kMax };
+REORIENT_ENUM_NAMES(Pooling, {Pooling::kMean, "mean"}, {Pooling::kMax, "max"})
+
 /// One set-abstraction stage.
 struct SetAbstractionConfig {
   double ratio = 0.5;
@@ -101,7 +105,7 @@ struct EncoderConfig {
       {0.5, 1.00, 64, {515, 512, 512}},
   };
   bool batch_norm = true;
-  std::string pooling = "mean";
+  Pooling pooling = Pooling::kMean;
   std::vector<int> head = {256, 128};
   int embedding_dim = 128;
 
@@ -114,8 +118,7 @@ struct EncoderConfig {
       "centre xyz at the centroid and scale to the unit sphere inside forward", Rule());
     v("stages", stages, "set-abstraction stages, in order", Rule().non_empty());
     v("batch_norm", batch_norm, "BatchNorm after each shared-MLP layer of the SA stages", Rule());
-    v("pooling", pooling, "global pooling over the last stage's points",
-      Rule().one_of({"mean", "max"}));
+    v("pooling", pooling, "global pooling over the last stage's points");
     v("head", head, "head widths after the pooled descriptor; the last is the embedding",
       Rule().non_empty().gt(0));
     v("embedding_dim", embedding_dim, "embedding size D (must equal the last head width)",

@@ -40,9 +40,10 @@ Snapshot frame_snapshot(Renderer* renderer, const Camera& camera, const SceneIns
 }
 
 FrameFormat parse_frame_format(const std::string& s) {
-  if (s == "png") return FrameFormat::kPng;
-  if (s == "jpeg" || s == "jpg") return FrameFormat::kJpeg;
-  throw std::invalid_argument("frame format must be png or jpeg, got \"" + s + "\"");
+  if (auto f = find_enum<FrameFormat>(s)) return *f;
+  if (s == "jpg") return FrameFormat::kJpeg;
+  throw std::invalid_argument("frame format must be one of [" + enum_name_join<FrameFormat>() +
+                              "], got \"" + s + "\"");
 }
 
 }  // namespace reorient::render

@@ -6,19 +6,21 @@
 #include <opencv2/core.hpp>
 #include <string>
 
+#include "engine/core/config.h"
 #include "engine/core/run_context.h"
 #include "engine/render/renderer.h"
 
 namespace reorient::render {
 
 enum class FrameFormat { kPng, kJpeg };
+REORIENT_ENUM_NAMES(FrameFormat, {FrameFormat::kPng, "png"}, {FrameFormat::kJpeg, "jpeg"})
 
 struct ViewerConfig {
   int width = 480;
   int height = 360;
   double fov_y_deg = 40.0;
   std::array<double, 3> offset{0.45, 0.30, 0.25};  ///< from the rig target (m)
-  std::string format = "jpeg";
+  FrameFormat format = FrameFormat::kJpeg;
   int jpeg_quality = 85;
 
   template <class V>
@@ -27,7 +29,7 @@ struct ViewerConfig {
     v("height", height, "frame height (pixels)", Rule().ge(16).le(4096));
     v("fov_y_deg", fov_y_deg, "vertical field of view (degrees)", Rule().gt(0).lt(180));
     v("offset", offset, "viewer position relative to the rig target (m)");
-    v("format", format, "frame encoding", Rule().one_of({"png", "jpeg"}));
+    v("format", format, "frame encoding");
     v("jpeg_quality", jpeg_quality, "JPEG quality", Rule().ge(1).le(100));
   }
 };
@@ -43,6 +45,7 @@ Snapshot frame_snapshot(Renderer* renderer, const Camera& camera, const SceneIns
                         const std::string& name, std::int64_t step, FrameFormat format,
                         int jpeg_quality = 85);
 
+/// "png" | "jpeg" (the enum's names) or "jpg"; throws std::invalid_argument otherwise.
 FrameFormat parse_frame_format(const std::string& s);
 
 }  // namespace reorient::render

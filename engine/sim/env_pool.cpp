@@ -53,7 +53,7 @@ EnvPool::EnvPool(const EnvPoolConfig& config, const std::string& path) : config_
   // Field checks (the Rule()s) when the config was built in code rather than parsed.
   config_ = config::parse<EnvPoolConfig>(config::to_json(config), path);
   task_ = std::make_unique<ReorientTask>(config_.task);
-  actor_layout_ = &obs_layout(config_.actor_layout);
+  actor_layout_ = &obs_layout(enum_name(config_.actor_layout));
   const int n = config_.num_envs;
   envs_.resize(n);
   slots_.resize(n);

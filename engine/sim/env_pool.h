@@ -42,11 +42,16 @@
 
 namespace reorient {
 
+/// The actor's observation layout (observations.h); the layout's name is enum_name(value).
+enum class ActorLayout { kTeacher, kProprio };
+REORIENT_ENUM_NAMES(ActorLayout, {ActorLayout::kTeacher, "teacher"},
+                    {ActorLayout::kProprio, "proprio"})
+
 struct EnvPoolConfig {
   TaskConfig task;
   int num_envs = 16;
   int threads = 1;                      ///< threads stepping the envs (the caller included)
-  std::string actor_layout = "teacher";  ///< "teacher" (154) | "proprio" (133)
+  ActorLayout actor_layout = ActorLayout::kTeacher;  ///< "teacher" (154) | "proprio" (133)
   std::int64_t seed = 0;
 
   template <class V>
@@ -54,8 +59,7 @@ struct EnvPoolConfig {
     v("task", task, "the reorientation task and its domain randomisation");
     v("num_envs", num_envs, "environments stepped together", Rule().ge(1).le(65536));
     v("threads", threads, "threads stepping the environments", Rule().ge(1).le(256));
-    v("actor_layout", actor_layout, "actor observation layout",
-      Rule().one_of({"teacher", "proprio"}));
+    v("actor_layout", actor_layout, "actor observation layout");
     v("seed", seed, "seed of every environment's random streams", Rule().ge(0));
   }
 };

@@ -130,17 +130,17 @@ ReorientTask::RewardTerms ReorientTask::reward(const Vector3d& p, const Quaterni
 }
 
 Quaterniond ReorientTask::sample_goal(Rng& rng, const Quaterniond& current) const {
-  if (config_.goal_sampling == "uniform") return so3::random_uniform(rng);
-  if (config_.goal_sampling == "isaaclab") return isaaclab_rotation(rng);
-  // "relative"
+  if (config_.goal_sampling == GoalSampling::kUniform) return so3::random_uniform(rng);
+  if (config_.goal_sampling == GoalSampling::kIsaacLab) return isaaclab_rotation(rng);
+  // GoalSampling::kRelative
   const double theta = uniform(rng, config_.goal_angle);
   Vector3d axis;
-  if (config_.goal_axis == "random") {
+  if (config_.goal_axis == GoalAxis::kRandom) {
     axis = so3::random_axis(rng);
   } else {
-    axis = config_.goal_axis == "x" ? Vector3d::UnitX()
-           : config_.goal_axis == "y" ? Vector3d::UnitY()
-                                      : Vector3d::UnitZ();
+    axis = config_.goal_axis == GoalAxis::kX   ? Vector3d::UnitX()
+           : config_.goal_axis == GoalAxis::kY ? Vector3d::UnitY()
+                                               : Vector3d::UnitZ();
     if (rng.uniform(0, 1) < 0.5) axis = -axis;
   }
   return (Quaterniond(Eigen::AngleAxisd(theta, axis)) * current.normalized()).normalized();
@@ -173,8 +173,8 @@ void EnvData::reset(const ReorientTask& task) {
   Vector3d p = task.default_object_pos();
   for (int i = 0; i < 3; ++i) p[i] += c.reset_position_noise * rng_.uniform(-1, 1);
   Quaterniond rot = Quaterniond::Identity();
-  if (c.object_reset_rotation == "isaaclab") rot = isaaclab_rotation(rng_);
-  else if (c.object_reset_rotation == "uniform") rot = so3::random_uniform(rng_);
+  if (c.object_reset_rotation == ResetRotation::kIsaacLab) rot = isaaclab_rotation(rng_);
+  else if (c.object_reset_rotation == ResetRotation::kUniform) rot = so3::random_uniform(rng_);
   // Hand: q = default + noise * (dmin + (dmax - dmin) * u / 2), u ~ U(-1, 1) (IsaacLab), clamped.
   Eigen::VectorXd q(n), qd(n);
   for (int j = 0; j < n; ++j) {

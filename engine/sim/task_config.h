@@ -10,6 +10,21 @@
 
 namespace reorient {
 
+/// Goal orientation distribution (TaskConfig::goal_sampling).
+enum class GoalSampling { kIsaacLab, kUniform, kRelative };
+REORIENT_ENUM_NAMES(GoalSampling, {GoalSampling::kIsaacLab, "isaaclab"},
+                    {GoalSampling::kUniform, "uniform"}, {GoalSampling::kRelative, "relative"})
+
+/// Rotation axis of relative goals (world frame; z = palm normal).
+enum class GoalAxis { kRandom, kX, kY, kZ };
+REORIENT_ENUM_NAMES(GoalAxis, {GoalAxis::kRandom, "random"}, {GoalAxis::kX, "x"},
+                    {GoalAxis::kY, "y"}, {GoalAxis::kZ, "z"})
+
+/// Object orientation at reset (TaskConfig::object_reset_rotation).
+enum class ResetRotation { kIsaacLab, kUniform, kIdentity };
+REORIENT_ENUM_NAMES(ResetRotation, {ResetRotation::kIsaacLab, "isaaclab"},
+                    {ResetRotation::kUniform, "uniform"}, {ResetRotation::kIdentity, "identity"})
+
 /// Domain randomisation. Ranges are [lo, hi]; {1, 1} (or 0 noise) disables a term.
 /// Object scale and mass are drawn once per environment (they change the collision shape);
 /// friction, gains and the noise biases are drawn at every reset.
@@ -72,10 +87,10 @@ struct TaskConfig {
   /// "isaaclab" (Rx(pi u) Ry(pi u)) | "uniform" (on SO(3)) | "relative": R(axis, theta) applied
   /// (in the world frame) to the object's orientation when the goal is drawn (at reset: its spawn
   /// orientation; after a success: where it is then), theta ~ U(goal_angle), axis per goal_axis.
-  std::string goal_sampling = "isaaclab";
-  std::string goal_axis = "random";             ///< "relative": "random" | "x" | "y" | "z" (world)
+  GoalSampling goal_sampling = GoalSampling::kIsaacLab;
+  GoalAxis goal_axis = GoalAxis::kRandom;  ///< "relative": "random" | "x" | "y" | "z" (world)
   std::array<double, 2> goal_angle{0.0, 3.14159265358979};  ///< "relative": theta range (rad)
-  std::string object_reset_rotation = "isaaclab";  ///< "isaaclab" | "uniform" | "identity"
+  ResetRotation object_reset_rotation = ResetRotation::kIsaacLab;  ///< isaaclab|uniform|identity
   std::array<double, 3> object_default_pos{0.0, -0.39, 0.6};  ///< m, env frame
   /// Height of the spawn point above the palm's surface point under it (m): the hand is placed
   /// so. 0.07 drops the 57 mm cube ~4 cm onto the palm, as IsaacLab (spawn 4 cm above p_ref).
@@ -111,15 +126,12 @@ struct TaskConfig {
     v("vel_obs_scale", vel_obs_scale, "scale of velocities in observations", Rule().gt(0));
     v("force_torque_obs_scale", force_torque_obs_scale, "scale of fingertip wrenches",
       Rule().gt(0));
-    v("goal_sampling", goal_sampling, "goal orientation distribution",
-      Rule().one_of({"isaaclab", "uniform", "relative"}));
+    v("goal_sampling", goal_sampling, "goal orientation distribution");
     v("goal_axis", goal_axis,
-      "relative goals: rotation axis (world; z = palm normal), random sign; random = uniform",
-      Rule().one_of({"random", "x", "y", "z"}));
+      "relative goals: rotation axis (world; z = palm normal), random sign; random = uniform");
     v("goal_angle", goal_angle, "relative goals: rotation angle range [lo, hi] (rad)",
       Rule().ge(0).le(3.14159265358979));
-    v("object_reset_rotation", object_reset_rotation, "object orientation at reset",
-      Rule().one_of({"isaaclab", "uniform", "identity"}));
+    v("object_reset_rotation", object_reset_rotation, "object orientation at reset");
     v("object_default_pos", object_default_pos, "object spawn position (m)");
     v("spawn_height", spawn_height, "spawn point height above the palm surface (m)",
       Rule().gt(0).le(0.5));

@@ -140,7 +140,7 @@ TEST(AssetsSample, NormalisesIntoTheUnitSphereAndWritesAscii) {
   AssetsSampleConfig cfg = small_config();
   cfg.object = "pear";
   cfg.normalise = true;
-  cfg.ply_format = "ascii";
+  cfg.ply_format = PlyFormat::kAscii;
   run_assets_sample(cfg, ctx);
   std::ifstream in(ctx.artifacts_dir() / "cloud.ply");
   std::string magic, format;
@@ -199,7 +199,7 @@ TEST(AssetsSampleConfig, DefaultsAndSchema) {
   EXPECT_EQ(c.seed, 0);
   EXPECT_EQ(c.num_points, 1024);
   EXPECT_FALSE(c.normalise);
-  EXPECT_EQ(c.ply_format, "binary");
+  EXPECT_EQ(c.ply_format, PlyFormat::kBinary);
   EXPECT_EQ(c.preview_size, 480);
   const json schema = config::schema<AssetsSampleConfig>();
   EXPECT_EQ(schema["properties"]["object"]["enum"].size(), object_names().size());

@@ -119,7 +119,7 @@ TEST(Tsne, DeterministicForASeedAndPcaInitWorks) {
   opt.seed = 99;
   const TsneResult c = tsne(X, opt);
   EXPECT_GT((a.embedding - c.embedding).cwiseAbs().maxCoeff(), 1e-6);
-  opt.init = "pca";
+  opt.init = TsneInit::kPca;
   const TsneResult p1 = tsne(X, opt), p2 = tsne(X, opt);
   EXPECT_EQ((p1.embedding - p2.embedding).cwiseAbs().maxCoeff(), 0.0);
   EXPECT_GE(knn_label_agreement(p1.embedding, labels, 5), 0.9);
@@ -127,7 +127,7 @@ TEST(Tsne, DeterministicForASeedAndPcaInitWorks) {
   int calls = 0;
   const TsneResult s = tsne(X, opt, [&](const TsneReport&) { return ++calls < 2; });
   EXPECT_EQ(s.iterations_done, 100);
-  opt.init = "spectral";
+  opt.init = static_cast<TsneInit>(7);  // not a declared value
   EXPECT_THROW(tsne(X, opt), std::invalid_argument);
 }
 

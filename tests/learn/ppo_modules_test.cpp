@@ -47,7 +47,7 @@ TEST(PpoModules, AsymmetricActorCriticShapesAndStd) {
   EXPECT_THROW(ac->value(torch::randn({4, 5})), c10::Error);  // the critic reads 9 dims
   const auto params = ac->named_parameters();
   EXPECT_TRUE(params.contains("std"));
-  cfg.std_type = "log";
+  cfg.std_type = StdType::kLog;
   ActorCritic ac_log(5, 9, 3, cfg);
   EXPECT_TRUE(ac_log->named_parameters().contains("log_std"));
   EXPECT_NEAR(ac_log->action_std()[0].item<double>(), 0.7, 1e-6);

@@ -39,7 +39,7 @@ TEST(Ppo, AdaptiveKlRuleMovesLrAsSpecified) {
   EXPECT_DOUBLE_EQ(adapt_learning_rate(5e-4, 0.0, c), 5e-4);           // KL 0: no increase
   EXPECT_DOUBLE_EQ(adapt_learning_rate(1.2e-5, 1.0, c), 1e-5);         // lower bound
   EXPECT_DOUBLE_EQ(adapt_learning_rate(9e-3, 1e-4, c), 1e-2);          // upper bound
-  c.schedule = "fixed";
+  c.schedule = LrSchedule::kFixed;
   EXPECT_DOUBLE_EQ(adapt_learning_rate(5e-4, 1.0, c), 5e-4);
 }
 
@@ -79,8 +79,8 @@ TEST(Ppo, PresetsAreTheSpecifiedNumbers) {
   const PpoConfig p = ppo_preset("paper");
   EXPECT_EQ(p.policy.actor_hidden, (std::vector<int>{1024, 512, 256, 128}));
   EXPECT_EQ(p.policy.critic_hidden, (std::vector<int>{1024, 512, 256, 128}));
-  EXPECT_EQ(p.policy.activation, "elu");
-  EXPECT_EQ(p.policy.std_type, "scalar");
+  EXPECT_EQ(p.policy.activation, Activation::kElu);
+  EXPECT_EQ(p.policy.std_type, StdType::kScalar);
   EXPECT_DOUBLE_EQ(p.policy.init_std, 1.0);
   EXPECT_TRUE(p.policy.obs_normalization);
   const auto& a = p.algorithm;
@@ -93,7 +93,7 @@ TEST(Ppo, PresetsAreTheSpecifiedNumbers) {
   EXPECT_EQ(a.num_learning_epochs, 5);
   EXPECT_EQ(a.num_mini_batches, 4);
   EXPECT_DOUBLE_EQ(a.learning_rate, 5e-4);
-  EXPECT_EQ(a.schedule, "adaptive");
+  EXPECT_EQ(a.schedule, LrSchedule::kAdaptive);
   EXPECT_DOUBLE_EQ(a.desired_kl, 0.016);
   EXPECT_DOUBLE_EQ(a.min_lr, 1e-5);
   EXPECT_DOUBLE_EQ(a.max_lr, 1e-2);
@@ -105,6 +105,29 @@ TEST(Ppo, PresetsAreTheSpecifiedNumbers) {
   EXPECT_DOUBLE_EQ(s.algorithm.desired_kl, 0.016);
   // Presets survive the JSON round trip (they validate).
   EXPECT_NO_THROW(config::parse<PpoConfig>(config::to_json(s), "config.ppo"));
+}
+
+TEST(Ppo, EnumFieldsKeepTheirJsonNames) {
+  EXPECT_EQ(enum_name_list<Activation>(), (std::vector<std::string>{"elu", "relu", "tanh"}));
+  EXPECT_EQ(enum_name_list<StdType>(), (std::vector<std::string>{"scalar", "log"}));
+  EXPECT_EQ(enum_name_list<LrSchedule>(), (std::vector<std::string>{"adaptive", "fixed"}));
+  const json j = config::to_json(ppo_preset("paper"));
+  EXPECT_EQ(j["policy"]["activation"], "elu");
+  EXPECT_EQ(j["policy"]["std_type"], "scalar");
+  EXPECT_EQ(j["algorithm"]["schedule"], "adaptive");
+  const auto c = config::parse<PpoConfig>(
+      {{"policy", {{"activation", "tanh"}, {"std_type", "log"}}},
+       {"algorithm", {{"schedule", "fixed"}}}},
+      "config.ppo");
+  EXPECT_EQ(c.policy.activation, Activation::kTanh);
+  EXPECT_EQ(c.policy.std_type, StdType::kLog);
+  EXPECT_EQ(c.algorithm.schedule, LrSchedule::kFixed);
+  try {
+    config::parse<PpoConfig>({{"policy", {{"activation", "gelu"}}}}, "config.ppo");
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.reason(), "must be one of [elu, relu, tanh], got \"gelu\"");
+  }
 }
 
 std::string field_of(const json& j) {

@@ -52,7 +52,7 @@ TEST(EncoderConfig, PaperPresetIsTheAppendixArchitecture) {
     EXPECT_EQ(c.stages[i].max_neighbours, 64);
     EXPECT_EQ(c.stages[i].mlp, mlps[i]);
   }
-  EXPECT_EQ(c.pooling, "mean");
+  EXPECT_EQ(c.pooling, Pooling::kMean);
   EXPECT_EQ(c.head, (std::vector<int>{256, 128}));
   EXPECT_EQ(c.embedding_dim, 128);
   EXPECT_EQ(encoder_macs(c), 3721035776LL);
@@ -97,7 +97,7 @@ TEST(EncoderConfig, InconsistentConfigsNameTheField) {
             "config.encoder.stages[0].max_neighbours");
   EXPECT_EQ(broken([](EncoderConfig& c) { c.stages.clear(); }), "config.encoder.stages");
   EXPECT_EQ(broken([](EncoderConfig& c) { c.embedding_dim = 64; }), "config.encoder.head[1]");
-  EXPECT_EQ(broken([](EncoderConfig& c) { c.pooling = "sum"; }), "config.encoder.pooling");
+  EXPECT_EQ(broken([](EncoderConfig& c) { c.pooling = static_cast<Pooling>(7); }), "config.encoder.pooling");
   EXPECT_EQ(broken([](EncoderConfig& c) { c.num_points = 0; }), "config.encoder.num_points");
   // The module validates before building.
   EncoderConfig c = encoder_preset("small");
@@ -187,7 +187,7 @@ TEST(PointNet2Encoder, SmallPresetIsDeterministicAndScaleInvariant) {
 TEST(PointNet2Encoder, MaxPoolingAndNoBatchNormBuild) {
   torch::manual_seed(4);
   EncoderConfig c = encoder_preset("small");
-  c.pooling = "max";
+  c.pooling = Pooling::kMax;
   c.batch_norm = false;
   PointNet2Encoder encoder(c);
   const torch::Tensor z = encoder->forward(random_clouds(2, 512));

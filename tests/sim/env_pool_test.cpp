@@ -79,14 +79,14 @@ TEST(EnvPool, ShapesAndDtypes) {
   EXPECT_THROW(pool.step(torch::zeros({2, 20})), std::invalid_argument);
   EXPECT_THROW(pool.step(torch::zeros({3, 20}, torch::kInt32)), std::invalid_argument);
 
-  c.actor_layout = "proprio";
+  c.actor_layout = ActorLayout::kProprio;
   EnvPool proprio(c);
   EXPECT_EQ(proprio.reset().actor_obs.size(1), 133);
 }
 
 TEST(EnvPool, BadConfigNamesTheField) {
   EnvPoolConfig c = small_config(2, 1);
-  c.actor_layout = "critic";
+  c.actor_layout = static_cast<ActorLayout>(7);  // "critic" is no actor layout
   try {
     EnvPool pool(c);
     FAIL() << "accepted actor_layout \"critic\"";

@@ -143,7 +143,7 @@ TEST(ReorientEnv, RewardSuccessGoalResamplingTimeoutAndTermination) {
 
 TEST(ReorientEnv, RelativeGoalsLieInTheirAngleRangeAboutTheirAxis) {
   TaskConfig c = resting_config();
-  c.goal_sampling = "relative";
+  c.goal_sampling = GoalSampling::kRelative;
   c.goal_angle = {0.4, 0.8};
   ReorientTask task(c);
   Rng rng(11);
@@ -155,7 +155,7 @@ TEST(ReorientEnv, RelativeGoalsLieInTheirAngleRangeAboutTheirAxis) {
   }
   // About the world z axis only: the relative rotation's axis is +-z.
   TaskConfig cz = c;
-  cz.goal_axis = "z";
+  cz.goal_axis = GoalAxis::kZ;
   ReorientTask task_z(cz);
   int negative = 0;
   for (int i = 0; i < 100; ++i) {

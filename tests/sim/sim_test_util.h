@@ -23,7 +23,7 @@ inline TaskConfig resting_config() {
   TaskConfig c;
   c.reset_dof_pos_noise = 0;
   c.reset_position_noise = 0;
-  c.object_reset_rotation = "identity";
+  c.object_reset_rotation = ResetRotation::kIdentity;
   c.max_consecutive_success = 0;
   c.success_tolerance = 1e-6;
   return c;
