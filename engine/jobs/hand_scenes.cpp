@@ -13,7 +13,7 @@ HandScenes::HandScenes(const std::vector<std::string>& objects, std::uint64_t se
   for (std::size_t k = 0; k < objects.size(); ++k) {
     TaskConfig tc;
     tc.object = objects[k];
-    tc.object_reset_rotation = "uniform";
+    tc.object_reset_rotation = ResetRotation::kUniform;
     tasks_.push_back(std::make_unique<ReorientTask>(tc));
     envs_.push_back(std::make_unique<EnvData>(*tasks_.back(), seed * 1000 + k));
   }

@@ -94,10 +94,10 @@ EnvPoolConfig trial_env(EnvPoolConfig env, const std::string& object, int trials
 }  // namespace
 
 void PolicyTrainJobConfig::validate(const std::string& path) const {
-  if (method == "teacher" && env.actor_layout != "teacher")
+  if (method == "teacher" && env.actor_layout != ActorLayout::kTeacher)
     throw ConfigError(path + ".env.actor_layout",
-                      "method 'teacher' reads the 'teacher' layout, got '" + env.actor_layout +
-                          "'");
+                      "method 'teacher' reads the 'teacher' layout, got '" +
+                          std::string(enum_name(env.actor_layout)) + "'");
 }
 
 void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {

@@ -181,7 +181,7 @@ void run_dataset_render(const DatasetRenderConfig& cfg, RunContext& ctx) {
     if (begin == 0) {
       const Camera viewer = viewer_camera(cfg.viewer, cfg.rig.target);
       ctx.snapshot(frame_snapshot(&renderer, viewer, envs[0], "dataset_sample", 0,
-                                  parse_frame_format(cfg.viewer.format), cfg.viewer.jpeg_quality));
+                                  cfg.viewer.format, cfg.viewer.jpeg_quality));
     }
     const auto obs = observe(&renderer, rig, envs, goals, cfg.observation, rng);
     for (int e = 0; e < n; ++e) {

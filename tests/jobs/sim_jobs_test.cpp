@@ -186,7 +186,7 @@ TEST(SimRollout, RegisteredWithFieldErrors) {
 TEST(SimVecEnv, SpecAndStepsThroughTheVecEnvInterface) {
   EnvPoolConfig c;
   c.num_envs = 3;
-  c.actor_layout = "proprio";
+  c.actor_layout = ActorLayout::kProprio;
   c.task.episode_length = 4;
   SimVecEnv venv(c);
   learn::VecEnv& env = venv;
