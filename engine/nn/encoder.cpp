@@ -93,9 +93,8 @@ EncoderConfig encoder_preset(const std::string& name, const std::string& field) 
     c.embedding_dim = 128;
     return c;
   }
-  std::string list;
-  for (const auto& n : encoder_preset_names()) list += (list.empty() ? "" : ", ") + n;
-  throw ConfigError(field, "unknown encoder preset \"" + name + "\"; valid: [" + list + "]");
+  throw ConfigError(field, "unknown encoder preset \"" + name + "\"; valid: [" +
+                               join(encoder_preset_names()) + "]");
 }
 
 std::int64_t stage_centres(double ratio, std::int64_t n) {
@@ -255,7 +254,8 @@ torch::Tensor PointNet2EncoderImpl::forward(const torch::Tensor& points) {
   torch::Tensor features;
   if (config_.in_channels > 3) features = x.narrow(2, 3, config_.in_channels - 3).contiguous();
   for (auto& stage : stages_) std::tie(xyz, features) = stage->forward(xyz, features);
-  const torch::Tensor global = config_.pooling == Pooling::kMax ? features.amax(1) : features.mean(1);
+  const torch::Tensor global =
+      config_.pooling == Pooling::kMax ? features.amax(1) : features.mean(1);
   return head_->forward(global);
 }
 
