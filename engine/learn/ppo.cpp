@@ -52,7 +52,7 @@ Ppo::Ppo(ActorCritic model, const PpoAlgoConfig& cfg)
 
 void Ppo::set_learning_rate(double lr) {
   lr_ = lr;
-  set_learning_rate(*optimizer_, lr);
+  learn::set_learning_rate(*optimizer_, lr);  // the free function (the member hides it)
 }
 
 UpdateStats Ppo::update(const RolloutStorage& storage, torch::Generator gen) {
@@ -75,7 +75,8 @@ UpdateStats Ppo::update(const RolloutStorage& storage, torch::Generator gen) {
         kl = ActorCriticImpl::kl(mb.old_mean, mb.old_std, mean, std).mean().item<double>();
       }
       if (n == 0) s.kl_start = kl;
-      if (cfg_.schedule == LrSchedule::kAdaptive) set_learning_rate(adapt_learning_rate(lr_, kl, cfg_));
+      if (cfg_.schedule == LrSchedule::kAdaptive)
+        set_learning_rate(adapt_learning_rate(lr_, kl, cfg_));
 
       auto adv = mb.advantages;
       if (cfg_.normalize_advantage_per_mini_batch)
