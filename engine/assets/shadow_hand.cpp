@@ -230,6 +230,7 @@ std::vector<Mesh> hand_link_meshes(const HandModel& model, int detail) {
         case Type::kCapsule: m = mesh_build::capsule(size[0], -size[1], size[1], rings, seg); break;
         case Type::kSphere: m = mesh_build::ellipsoid(Eigen::Vector3f::Constant(size[0]), 2 * rings, seg); break;
         case Type::kCylinder: m = mesh_build::cylinder(size[0], -size[1], size[1], seg); break;
+        case Type::kHull: throw std::logic_error("hand_link_meshes: hull shapes are for objects");
       }
       transform(&m, s.rot.toRotationMatrix().cast<float>(), s.pos.cast<float>());
       m.default_color = link.default_color;

@@ -25,8 +25,13 @@
 namespace reorient {
 
 /// A collision (and drawing) primitive in its link frame.
+/// Kinds of collision primitive, shared by the hand's link shapes and the simulated object's
+/// shape (ObjectShape, engine/sim/hand_world.h), so that one switch builds either in Bullet.
+/// kHull (a convex hull of points) is for objects only.
+enum class ShapeType { kBox, kCapsule, kSphere, kCylinder, kHull };
+
 struct HandShape {
-  enum class Type { kBox, kCapsule, kSphere, kCylinder };
+  using Type = ShapeType;  ///< kBox, kCapsule, kSphere or kCylinder
   Type type = Type::kSphere;
   /// kBox: half extents; kCapsule/kCylinder: (radius, half length along the shape's z, 0);
   /// kSphere: (radius, 0, 0). Metres.

@@ -8,19 +8,14 @@
 #include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
 
 #include <algorithm>
-#include <chrono>
 #include <stdexcept>
 
 #include "engine/core/error.h"
+#include "engine/core/timer.h"
 #include "engine/sim/joint_drives.h"
 
 namespace reorient {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 btVector3 bt(const Eigen::Vector3d& v) { return btVector3(btScalar(v.x()), btScalar(v.y()), btScalar(v.z())); }
 btQuaternion bt(const Eigen::Quaterniond& q) {
@@ -54,30 +49,59 @@ class TimedWorld : public btMultiBodyDynamicsWorld {
              btCollisionConfiguration* c, PhysicsTimers* timers)
       : btMultiBodyDynamicsWorld(d, b, s, c), timers_(timers) {}
   void performDiscreteCollisionDetection() override {
-    const auto t0 = Clock::now();
+    const Stopwatch sw;
     btMultiBodyDynamicsWorld::performDiscreteCollisionDetection();
-    timers_->collision += seconds_since(t0);
+    timers_->collision += sw.seconds();
   }
 
  private:
   PhysicsTimers* timers_;
 };
 
-std::unique_ptr<btCollisionShape> make_primitive(const HandShape& s, double margin) {
+// A hand link's primitive in the object's terms (a cylinder's half extents are (r, r, h/2)
+// along z), so that make_shape below builds both.
+ObjectShape link_primitive(const HandShape& s) {
+  ObjectShape p;
+  p.type = s.type;
+  p.half_extents =
+      s.type == ShapeType::kCylinder ? Eigen::Vector3d(s.size[0], s.size[0], s.size[1]) : s.size;
+  p.cylinder_axis = 2;
+  return p;
+}
+
+// The Bullet shape of a primitive scaled by `scale`: the one switch over the shape kinds (hand
+// links and the object). Capsules and spheres keep Bullet's margin, their radius; the others
+// get `margin`, set after the geometry (a hull's local AABB is computed first, as before).
+std::unique_ptr<btCollisionShape> make_shape(const ObjectShape& s, double scale, double margin) {
+  const Eigen::Vector3d h = s.half_extents * scale;
   std::unique_ptr<btCollisionShape> out;
   switch (s.type) {
-    case HandShape::Type::kBox: out = std::make_unique<btBoxShape>(bt(s.size)); break;
-    case HandShape::Type::kCapsule:
-      out = std::make_unique<btCapsuleShapeZ>(btScalar(s.size[0]), btScalar(2 * s.size[1]));
-      return out;  // a capsule's margin is its radius
-    case HandShape::Type::kSphere: return std::make_unique<btSphereShape>(btScalar(s.size[0]));
-    case HandShape::Type::kCylinder:
-      out = std::make_unique<btCylinderShapeZ>(btVector3(btScalar(s.size[0]), btScalar(s.size[0]),
-                                                         btScalar(s.size[1])));
+    case ShapeType::kBox: out = std::make_unique<btBoxShape>(bt(h)); break;
+    case ShapeType::kCylinder:
+      if (s.cylinder_axis == 0) out = std::make_unique<btCylinderShapeX>(bt(h));
+      else if (s.cylinder_axis == 1) out = std::make_unique<btCylinderShape>(bt(h));
+      else out = std::make_unique<btCylinderShapeZ>(bt(h));
       break;
+    case ShapeType::kCapsule:
+      return std::make_unique<btCapsuleShapeZ>(btScalar(h[0]), btScalar(2 * h[1]));
+    case ShapeType::kSphere: return std::make_unique<btSphereShape>(btScalar(h.x()));
+    case ShapeType::kHull: {
+      auto hull = std::make_unique<btConvexHullShape>();
+      for (const auto& v : s.hull) hull->addPoint(bt(v * scale), false);
+      hull->recalcLocalAabb();
+      out = std::move(hull);
+      break;
+    }
   }
   out->setMargin(btScalar(margin));
   return out;
+}
+
+// Impulse of one contact point (normal and both friction directions) on body 0, world axes.
+Eigen::Vector3d contact_impulse(const btManifoldPoint& pt) {
+  return eig(pt.m_normalWorldOnB * pt.m_appliedImpulse +
+             pt.m_lateralFrictionDir1 * pt.m_appliedImpulseLateral1 +
+             pt.m_lateralFrictionDir2 * pt.m_appliedImpulseLateral2);
 }
 
 }  // namespace
@@ -128,6 +152,9 @@ struct HandWorld::Bullet {
   std::unique_ptr<btRigidBody> object;
   btAlignedObjectArray<btQuaternion> scratch_q;
   btAlignedObjectArray<btVector3> scratch_v;
+  // Buffers of the per-step queries (link velocities, fingertip wrenches), reused.
+  std::vector<btVector3> scratch_omega, scratch_vel;
+  std::vector<Eigen::Isometry3d> scratch_poses;
 
   ~Bullet() {
     if (!world) return;
@@ -141,7 +168,89 @@ struct HandWorld::Bullet {
     body->forwardKinematics(scratch_q, scratch_v);
     body->updateCollisionObjectWorldTransforms(scratch_q, scratch_v);
   }
+
+  // The constructor's parts, in the order it calls them.
+  void build_world(const PhysicsParams& params, PhysicsTimers* timers);
+  void build_hand_body(const HandModel& model, const Eigen::Isometry3d& base);
+  void build_link_colliders(const HandModel& model, const PhysicsParams& params);
+  void build_drives(const HandModel& model, double dt);
+  void build_object(const ObjectShape& object, const PhysicsParams& params);
 };
+
+void HandWorld::Bullet::build_world(const PhysicsParams& params, PhysicsTimers* timers) {
+  world = std::make_unique<TimedWorld>(&dispatcher, &broadphase, &solver, &config, timers);
+  world->setGravity(btVector3(0, 0, 0));  // the hand floats; the object gets its own gravity
+  world->getSolverInfo().m_numIterations = params.solver_iterations;
+}
+
+// The multibody: base = forearm frame (fixed), each link frame at its centre of mass.
+void HandWorld::Bullet::build_hand_body(const HandModel& model, const Eigen::Isometry3d& base) {
+  const int n = model.num_joints();
+  body = std::make_unique<btMultiBody>(n, btScalar(3.0), btVector3(0.0138f, 0.0138f, 0.00744f),
+                                       /*fixedBase=*/true, /*canSleep=*/false);
+  body->setBaseWorldTransform(btTransform(bt(Eigen::Quaterniond(base.rotation())),
+                                          bt(Eigen::Vector3d(base.translation()))));
+  for (int i = 0; i < n; ++i) {
+    const HandLink& l = model.links[i];
+    const Eigen::Vector3d parent_com =
+        l.parent < 0 ? Eigen::Vector3d::Zero() : model.links[l.parent].com;
+    body->setupRevolute(i, btScalar(l.mass), bt(l.inertia), l.parent, bt(l.rot.inverse()),
+                        bt(l.axis), bt(l.pos - parent_com), bt(l.com),
+                        /*disableParentCollision=*/true);
+  }
+  body->finalizeMultiDof();
+  body->setLinearDamping(0);
+  body->setAngularDamping(0);
+  body->setHasSelfCollision(true);
+  body->setUseGyroTerm(true);
+  world->addMultiBody(body.get());
+}
+
+// One compound shape of primitives per link, centred at the link's centre of mass.
+void HandWorld::Bullet::build_link_colliders(const HandModel& model, const PhysicsParams& params) {
+  for (int i = 0; i < model.num_joints(); ++i) {
+    const HandLink& l = model.links[i];
+    auto compound = std::make_unique<btCompoundShape>();
+    for (const HandShape& s : l.shapes) {
+      shapes.push_back(make_shape(link_primitive(s), 1.0, params.collision_margin));
+      compound->addChildShape(btTransform(bt(s.rot), bt(s.pos - l.com)), shapes.back().get());
+    }
+    auto col = std::make_unique<btMultiBodyLinkCollider>(body.get(), i);
+    col->setCollisionShape(compound.get());
+    col->setFriction(btScalar(params.friction));
+    col->setRestitution(0);
+    shapes.push_back(std::move(compound));
+    world->addCollisionObject(col.get(), chain_bit(l.chain), collision_mask(l));
+    body->getLink(i).m_collider = col.get();
+    colliders.push_back(std::move(col));
+  }
+}
+
+// The joint drives, their impulse bounded by effort * dt.
+void HandWorld::Bullet::build_drives(const HandModel& model, double dt) {
+  const int n = model.num_joints();
+  std::vector<double> max_impulse(n);
+  for (int i = 0; i < n; ++i) max_impulse[i] = model.links[i].effort * dt;
+  drives = std::make_unique<JointDrives>(body.get(), max_impulse);
+  world->addMultiBodyConstraint(drives.get());
+}
+
+// The free object, scaled and with its own gravity.
+void HandWorld::Bullet::build_object(const ObjectShape& shape, const PhysicsParams& params) {
+  object_shape = make_shape(shape, params.object_scale, params.collision_margin);
+  const double mass = shape.mass * params.object_mass_scale;
+  if (!(mass > 0)) throw std::invalid_argument("object mass must be > 0");
+  btVector3 inertia;
+  object_shape->calculateLocalInertia(btScalar(mass), inertia);
+  btRigidBody::btRigidBodyConstructionInfo info(btScalar(mass), nullptr, object_shape.get(),
+                                                inertia);
+  info.m_friction = btScalar(params.friction);
+  info.m_restitution = 0;
+  object = std::make_unique<btRigidBody>(info);
+  object->setActivationState(DISABLE_DEACTIVATION);
+  world->addRigidBody(object.get(), kObjectGroup, kAllGroups);
+  object->setGravity(btVector3(0, 0, btScalar(-params.gravity)));
+}
 
 HandWorld::HandWorld(const HandModel& model, const Eigen::Isometry3d& base,
                      const ObjectShape& object, const PhysicsParams& params)
@@ -154,91 +263,15 @@ HandWorld::HandWorld(const HandModel& model, const Eigen::Isometry3d& base,
     stiffness_[j] = model.links[j].stiffness;
     damping_[j] = model.links[j].damping;
   }
+  coupled_.assign(n, false);
+  for (const auto& c : model.coupled) coupled_[c.first] = true;
   Bullet& b = *bt_;
-  b.world = std::make_unique<TimedWorld>(&b.dispatcher, &b.broadphase, &b.solver, &b.config,
-                                         &timers_);
-  b.world->setGravity(btVector3(0, 0, 0));  // the hand floats; the object gets its own gravity
-  b.world->getSolverInfo().m_numIterations = params.solver_iterations;
-
-  // The multibody: base = forearm frame (fixed), each link frame at its centre of mass.
-  b.body = std::make_unique<btMultiBody>(n, btScalar(3.0), btVector3(0.0138f, 0.0138f, 0.00744f),
-                                         /*fixedBase=*/true, /*canSleep=*/false);
-  b.body->setBaseWorldTransform(btTransform(bt(Eigen::Quaterniond(base.rotation())),
-                                            bt(Eigen::Vector3d(base.translation()))));
-  for (int i = 0; i < n; ++i) {
-    const HandLink& l = model.links[i];
-    const Eigen::Vector3d parent_com =
-        l.parent < 0 ? Eigen::Vector3d::Zero() : model.links[l.parent].com;
-    b.body->setupRevolute(i, btScalar(l.mass), bt(l.inertia), l.parent, bt(l.rot.inverse()),
-                          bt(l.axis), bt(l.pos - parent_com), bt(l.com),
-                          /*disableParentCollision=*/true);
-  }
-  b.body->finalizeMultiDof();
-  b.body->setLinearDamping(0);
-  b.body->setAngularDamping(0);
-  b.body->setHasSelfCollision(true);
-  b.body->setUseGyroTerm(true);
-  b.world->addMultiBody(b.body.get());
-
-  for (int i = 0; i < n; ++i) {
-    const HandLink& l = model.links[i];
-    auto compound = std::make_unique<btCompoundShape>();
-    for (const HandShape& s : l.shapes) {
-      b.shapes.push_back(make_primitive(s, params.collision_margin));
-      compound->addChildShape(btTransform(bt(s.rot), bt(s.pos - l.com)), b.shapes.back().get());
-    }
-    auto col = std::make_unique<btMultiBodyLinkCollider>(b.body.get(), i);
-    col->setCollisionShape(compound.get());
-    col->setFriction(btScalar(params.friction));
-    col->setRestitution(0);
-    b.shapes.push_back(std::move(compound));
-    b.world->addCollisionObject(col.get(), chain_bit(l.chain), collision_mask(l));
-    b.body->getLink(i).m_collider = col.get();
-    b.colliders.push_back(std::move(col));
-  }
-  std::vector<double> max_impulse(n);
-  for (int i = 0; i < n; ++i) max_impulse[i] = model.links[i].effort * params.dt;
-  b.drives = std::make_unique<JointDrives>(b.body.get(), max_impulse);
-  b.world->addMultiBodyConstraint(b.drives.get());
+  b.build_world(params, &timers_);
+  b.build_hand_body(model, base);
+  b.build_link_colliders(model, params);
+  b.build_drives(model, params.dt);
   b.refresh_kinematics();
-
-  // The object.
-  const double sc = params.object_scale;
-  switch (object.type) {
-    case ObjectShape::Type::kBox:
-      b.object_shape = std::make_unique<btBoxShape>(bt(object.half_extents * sc));
-      break;
-    case ObjectShape::Type::kCylinder: {
-      const btVector3 h = bt(object.half_extents * sc);
-      if (object.cylinder_axis == 0) b.object_shape = std::make_unique<btCylinderShapeX>(h);
-      else if (object.cylinder_axis == 1) b.object_shape = std::make_unique<btCylinderShape>(h);
-      else b.object_shape = std::make_unique<btCylinderShapeZ>(h);
-      break;
-    }
-    case ObjectShape::Type::kSphere:
-      b.object_shape = std::make_unique<btSphereShape>(btScalar(object.half_extents.x() * sc));
-      break;
-    case ObjectShape::Type::kHull: {
-      auto hull = std::make_unique<btConvexHullShape>();
-      for (const auto& v : object.hull) hull->addPoint(bt(v * sc), false);
-      hull->recalcLocalAabb();
-      b.object_shape = std::move(hull);
-      break;
-    }
-  }
-  b.object_shape->setMargin(btScalar(params.collision_margin));
-  const double mass = object.mass * params.object_mass_scale;
-  if (!(mass > 0)) throw std::invalid_argument("object mass must be > 0");
-  btVector3 inertia;
-  b.object_shape->calculateLocalInertia(btScalar(mass), inertia);
-  btRigidBody::btRigidBodyConstructionInfo info(btScalar(mass), nullptr, b.object_shape.get(),
-                                                inertia);
-  info.m_friction = btScalar(params.friction);
-  info.m_restitution = 0;
-  b.object = std::make_unique<btRigidBody>(info);
-  b.object->setActivationState(DISABLE_DEACTIVATION);
-  b.world->addRigidBody(b.object.get(), kObjectGroup, kAllGroups);
-  b.object->setGravity(btVector3(0, 0, btScalar(-params.gravity)));
+  b.build_object(object, params);
 }
 
 HandWorld::~HandWorld() = default;
@@ -299,13 +332,11 @@ void HandWorld::set_object_enabled(bool enabled) {
 }
 
 void HandWorld::step() {
-  const auto t0 = Clock::now();
+  const Stopwatch sw;
   const double collision0 = timers_.collision;
   Bullet& b = *bt_;
   const double dt = params_.dt;
   const int n = model_.num_joints();
-  std::vector<bool> coupled(n, false);
-  for (const auto& c : model_.coupled) coupled[c.first] = true;
   // Joint limits: a joint past a limit is driven back (half the violation per step).
   auto limited = [&](int j, double v) {
     const double q = b.body->getJointPos(j);
@@ -315,7 +346,7 @@ void HandWorld::step() {
     return v;
   };
   for (int j = 0; j < n; ++j) {
-    if (coupled[j]) continue;
+    if (coupled_[j]) continue;
     const double e = targets_[j] - b.body->getJointPos(j);
     const double v = stiffness_[j] * e / (stiffness_[j] * dt + damping_[j]);
     b.drives->set_velocity_target(j, limited(j, v));
@@ -327,20 +358,30 @@ void HandWorld::step() {
     b.drives->set_velocity_target(d, limited(d, v));
   }
   b.world->stepSimulation(btScalar(dt), 0, btScalar(dt));
-  timers_.solver += seconds_since(t0) - (timers_.collision - collision0);
+  timers_.solver += sw.seconds() - (timers_.collision - collision0);
   ++timers_.steps;
 }
 
 Eigen::VectorXd HandWorld::joint_positions() const {
-  Eigen::VectorXd q(model_.num_joints());
-  for (int i = 0; i < q.size(); ++i) q[i] = bt_->body->getJointPos(i);
+  Eigen::VectorXd q;
+  joint_positions(&q);
   return q;
 }
 
 Eigen::VectorXd HandWorld::joint_velocities() const {
-  Eigen::VectorXd qd(model_.num_joints());
-  for (int i = 0; i < qd.size(); ++i) qd[i] = bt_->body->getJointVel(i);
+  Eigen::VectorXd qd;
+  joint_velocities(&qd);
   return qd;
+}
+
+void HandWorld::joint_positions(Eigen::VectorXd* out) const {
+  out->resize(model_.num_joints());
+  for (int i = 0; i < out->size(); ++i) (*out)[i] = bt_->body->getJointPos(i);
+}
+
+void HandWorld::joint_velocities(Eigen::VectorXd* out) const {
+  out->resize(model_.num_joints());
+  for (int i = 0; i < out->size(); ++i) (*out)[i] = bt_->body->getJointVel(i);
 }
 
 Eigen::Vector3d HandWorld::object_position() const {
@@ -371,7 +412,10 @@ void HandWorld::link_poses(std::vector<Eigen::Isometry3d>* out) const {
 void HandWorld::link_velocities(std::vector<Eigen::Vector3d>* lin,
                                 std::vector<Eigen::Vector3d>* ang) const {
   const int n = model_.num_joints();
-  std::vector<btVector3> omega(n + 1), vel(n + 1);
+  std::vector<btVector3>& omega = bt_->scratch_omega;
+  std::vector<btVector3>& vel = bt_->scratch_vel;
+  omega.resize(n + 1);
+  vel.resize(n + 1);
   bt_->body->compTreeLinkVelocities(omega.data(), vel.data());
   lin->resize(n);
   ang->resize(n);
@@ -388,7 +432,7 @@ void HandWorld::link_velocities(std::vector<Eigen::Vector3d>* lin,
 void HandWorld::fingertip_wrenches(std::vector<Eigen::Matrix<double, 6, 1>>* out) const {
   const auto& tips = model_.fingertips;
   out->assign(tips.size(), Eigen::Matrix<double, 6, 1>::Zero());
-  std::vector<Eigen::Isometry3d> poses;
+  std::vector<Eigen::Isometry3d>& poses = bt_->scratch_poses;
   link_poses(&poses);
   const double inv_dt = 1.0 / params_.dt;
   auto tip_slot = [&](const btCollisionObject* o) -> int {
@@ -405,10 +449,7 @@ void HandWorld::fingertip_wrenches(std::vector<Eigen::Matrix<double, 6, 1>>* out
     if (a < 0 && bslot < 0) continue;
     for (int p = 0; p < man->getNumContacts(); ++p) {
       const btManifoldPoint& pt = man->getContactPoint(p);
-      const Eigen::Vector3d imp = eig(pt.m_normalWorldOnB * pt.m_appliedImpulse +
-                                      pt.m_lateralFrictionDir1 * pt.m_appliedImpulseLateral1 +
-                                      pt.m_lateralFrictionDir2 * pt.m_appliedImpulseLateral2);
-      const Eigen::Vector3d f = imp * inv_dt;  // on body 0
+      const Eigen::Vector3d f = contact_impulse(pt) * inv_dt;  // on body 0
       if (a >= 0) {
         const Eigen::Vector3d r = eig(pt.getPositionWorldOnA()) - poses[tips[a]].translation();
         (*out)[a].head<3>() += f;
@@ -444,9 +485,7 @@ Eigen::Vector3d HandWorld::object_contact_force() const {
     if (sign == 0) continue;
     for (int p = 0; p < man->getNumContacts(); ++p) {
       const btManifoldPoint& pt = man->getContactPoint(p);
-      f += sign * eig(pt.m_normalWorldOnB * pt.m_appliedImpulse +
-                      pt.m_lateralFrictionDir1 * pt.m_appliedImpulseLateral1 +
-                      pt.m_lateralFrictionDir2 * pt.m_appliedImpulseLateral2);
+      f += sign * contact_impulse(pt);
     }
   }
   return f / params_.dt;

@@ -31,7 +31,8 @@ namespace reorient {
 
 /// The object's collision shape and inertia, derived once from a library object.
 struct ObjectShape {
-  enum class Type { kBox, kCylinder, kSphere, kHull };
+  /// kBox, kCylinder, kSphere, kHull (or kCapsule: half_extents (r, h/2, 0), along z).
+  using Type = ShapeType;
   Type type = Type::kHull;
   Eigen::Vector3d half_extents = Eigen::Vector3d::Zero();  ///< box; cylinder: (r, h/2, r) along axis
   int cylinder_axis = 2;                                   ///< 0 x, 1 y, 2 z
@@ -60,6 +61,8 @@ struct PhysicsTimers {
   long steps = 0;
 };
 
+/// The const queries below reuse buffers of the world (no allocation per step), so one
+/// HandWorld must not be queried from two threads at once.
 class HandWorld {
  public:
   /// `base` is the world pose of the hand's fixed forearm frame.
@@ -89,6 +92,9 @@ class HandWorld {
 
   Eigen::VectorXd joint_positions() const;   ///< (24) rad
   Eigen::VectorXd joint_velocities() const;  ///< (24) rad/s
+  /// The same into a caller's vector (resized to 24; no allocation when it already is).
+  void joint_positions(Eigen::VectorXd* out) const;
+  void joint_velocities(Eigen::VectorXd* out) const;
   Eigen::Vector3d object_position() const;
   Eigen::Quaterniond object_rotation() const;
   Eigen::Vector3d object_linear_velocity() const;
@@ -120,6 +126,7 @@ class HandWorld {
   std::unique_ptr<Bullet> bt_;
   Eigen::VectorXd targets_;
   Eigen::VectorXd stiffness_, damping_;
+  std::vector<bool> coupled_;  ///< per joint: a coupled distal joint (follows its J2)
   PhysicsTimers timers_;
   bool object_enabled_ = true;
 };
