@@ -29,14 +29,22 @@ void check_body(const btMultiBody& body) {
 
 }  // namespace
 
-void joint_space_inertia(const btMultiBody& body, Eigen::MatrixXd* out) {
+void joint_space_inertia(const btMultiBody& body, Eigen::MatrixXd* out, InertiaScratch* scratch) {
   check_body(body);
   const int n = body.getNumLinks();
+  InertiaScratch local;
+  InertiaScratch& s = scratch ? *scratch : local;
   // Link frames in the world, built like Bullet's articulated-body pass from the cached
   // parent-to-link rotations and COM-to-COM vectors: rotation (link -> world), COM, joint axis
   // and a point on it.
-  std::vector<Eigen::Quaterniond> rot(n + 1);
-  std::vector<Eigen::Vector3d> com(n + 1), axis(n), pivot(n);
+  auto& rot = s.rot;
+  auto& com = s.com;
+  auto& axis = s.axis;
+  auto& pivot = s.pivot;
+  rot.resize(n + 1);
+  com.resize(n + 1);
+  axis.resize(n);
+  pivot.resize(n);
   rot[0] = eig(body.getWorldToBaseRot()).conjugate();
   com[0] = eig(body.getBasePos());
   for (int i = 0; i < n; ++i) {
@@ -50,8 +58,9 @@ void joint_space_inertia(const btMultiBody& body, Eigen::MatrixXd* out) {
   // M = sum over links of  m J_v^T J_v + J_w^T I J_w,  the Jacobians at the link's COM; only
   // the link's ancestors have nonzero columns.
   out->setZero(n, n);
-  std::vector<int> chain;
-  std::vector<Eigen::Vector3d> lin, ang_inertia;
+  auto& chain = s.chain;
+  auto& lin = s.lin;
+  auto& ang_inertia = s.ang_inertia;
   for (int i = 0; i < n; ++i) {
     const btMultibodyLink& l = body.getLink(i);
     const Eigen::Matrix3d r = rot[i + 1].toRotationMatrix();
@@ -125,7 +134,7 @@ void JointDrives::createConstraintRows(btMultiBodyConstraintArray& rows,
   const int ndof = 6 + body->getNumDofs();
 
   // Every row's unit-impulse response is a column of M^-1 (the base does not move).
-  joint_space_inertia(*body, &inertia_);
+  joint_space_inertia(*body, &inertia_, &inertia_scratch_);
   llt_.compute(inertia_);
   if (llt_.info() != Eigen::Success)
     throw std::runtime_error(

@@ -18,6 +18,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <vector>
 
 namespace reorient {
@@ -25,7 +26,15 @@ namespace reorient {
 /// Joint-space inertia M(q) (n x n, n = number of joints) of a fixed-base multibody whose
 /// joints are all revolute, from the body's cached kinematics (the configuration its
 /// articulated-body pass uses). Throws std::invalid_argument for another kind of body.
-void joint_space_inertia(const btMultiBody& body, Eigen::MatrixXd* out);
+/// `scratch` (optional) holds the per-link buffers between calls, so that a caller computing
+/// M every physics step (JointDrives) does not allocate.
+struct InertiaScratch {
+  std::vector<Eigen::Quaterniond> rot;
+  std::vector<Eigen::Vector3d> com, axis, pivot, lin, ang_inertia;
+  std::vector<int> chain;
+};
+void joint_space_inertia(const btMultiBody& body, Eigen::MatrixXd* out,
+                         InertiaScratch* scratch = nullptr);
 
 class JointDrives : public btMultiBodyConstraint {
  public:
@@ -47,6 +56,7 @@ class JointDrives : public btMultiBodyConstraint {
   std::vector<int> row_order_;  ///< joint of each solver row
   Eigen::MatrixXd inertia_, inverse_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
+  InertiaScratch inertia_scratch_;
 };
 
 }  // namespace reorient

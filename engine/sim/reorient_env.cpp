@@ -176,7 +176,10 @@ void EnvData::reset(const ReorientTask& task) {
   if (c.object_reset_rotation == ResetRotation::kIsaacLab) rot = isaaclab_rotation(rng_);
   else if (c.object_reset_rotation == ResetRotation::kUniform) rot = so3::random_uniform(rng_);
   // Hand: q = default + noise * (dmin + (dmax - dmin) * u / 2), u ~ U(-1, 1) (IsaacLab), clamped.
-  Eigen::VectorXd q(n), qd(n);
+  Eigen::VectorXd& q = q_;
+  Eigen::VectorXd& qd = qd_;
+  q.resize(n);
+  qd.resize(n);
   for (int j = 0; j < n; ++j) {
     const HandLink& l = hand.links[j];
     const double u = rng_.uniform(-1, 1);
@@ -241,8 +244,8 @@ StepInfo EnvData::step(const ReorientTask& task, const float* action) {
     goal_ = task.sample_goal(rng_, world_->object_rotation());
     if (c.max_consecutive_success > 0) episode_steps_ = 0;
   }
-  const bool finite = world_->object_position().allFinite() &&
-                      world_->joint_positions().allFinite();
+  world_->joint_positions(&q_);
+  const bool finite = world_->object_position().allFinite() && q_.allFinite();
   info.terminated = t.fell || !finite;
   info.truncated = episode_steps_ >= c.episode_length ||
                    (c.max_consecutive_success > 0 && successes_ >= c.max_consecutive_success);
@@ -263,7 +266,10 @@ void EnvData::observe(const ReorientTask& task, ObsParts* parts, bool noisy) con
   const HandModel& hand = task.hand();
   const Eigen::Isometry3d inv = task.hand_frame().inverse();
   const Quaterniond r_inv(inv.rotation());
-  const Eigen::VectorXd q = world_->joint_positions(), qd = world_->joint_velocities();
+  world_->joint_positions(&q_);
+  world_->joint_velocities(&qd_);
+  const Eigen::VectorXd& q = q_;
+  const Eigen::VectorXd& qd = qd_;
   const float vs = float(c.vel_obs_scale);
   float* jp = parts->part(ObsPart::kJointPos);
   float* jv = parts->part(ObsPart::kJointVel);
@@ -272,12 +278,13 @@ void EnvData::observe(const ReorientTask& task, ObsParts* parts, bool noisy) con
     jp[j] = float((2 * q[j] - hi - lo) / (hi - lo));
     jv[j] = vs * float(qd[j]);
   }
-  std::vector<Eigen::Isometry3d> poses;
-  std::vector<Vector3d> lin, ang;
-  world_->link_poses(&poses);
-  world_->link_velocities(&lin, &ang);
-  std::vector<Eigen::Matrix<double, 6, 1>> wrench;
-  world_->fingertip_wrenches(&wrench);
+  const std::vector<Eigen::Isometry3d>& poses = link_poses_;
+  const std::vector<Vector3d>& lin = link_lin_;
+  const std::vector<Vector3d>& ang = link_ang_;
+  const std::vector<Eigen::Matrix<double, 6, 1>>& wrench = tip_wrenches_;
+  world_->link_poses(&link_poses_);
+  world_->link_velocities(&link_lin_, &link_ang_);
+  world_->fingertip_wrenches(&tip_wrenches_);
   for (std::size_t k = 0; k < hand.fingertips.size(); ++k) {
     const int l = hand.fingertips[k];
     const Eigen::Isometry3d local = inv * poses[l];

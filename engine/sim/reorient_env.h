@@ -125,6 +125,12 @@ class EnvData {
   int episode_steps_ = 0;
   int successes_ = 0;
   double object_scale_ = 1.0;
+  // Buffers of step, reset and observe, reused so that a policy step allocates nothing (hence an
+  // env is observed from one thread at a time, as EnvPool does).
+  mutable Eigen::VectorXd q_, qd_;
+  mutable std::vector<Eigen::Isometry3d> link_poses_;
+  mutable std::vector<Eigen::Vector3d> link_lin_, link_ang_;
+  mutable std::vector<Eigen::Matrix<double, 6, 1>> tip_wrenches_;
 };
 
 }  // namespace reorient
