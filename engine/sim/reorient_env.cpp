@@ -117,9 +117,9 @@ ReorientTask::RewardTerms ReorientTask::reward(const Vector3d& p, const Quaterni
                                                const Eigen::VectorXf& action) const {
   RewardTerms t;
   t.goal_dist = (p - p_ref_).norm();
-  // 2 asin(min(|vec(q_obj q_goal^-1)|, 1)), as IsaacLab.
-  const Quaterniond d = q_obj.normalized() * q_goal.normalized().conjugate();
-  t.rot_dist = 2.0 * std::asin(std::min(d.vec().norm(), 1.0));
+  // IsaacLab's 2 asin(min(|vec(q_obj q_goal^-1)|, 1)) in the stable atan2 form (the same
+  // angle, within 1e-12 below 3.1 rad; asin loses digits near pi).
+  t.rot_dist = so3::geodesic(q_obj, q_goal);
   t.success = t.rot_dist <= config_.success_tolerance;
   t.fell = t.goal_dist >= config_.fall_dist;
   t.reward = config_.dist_reward_scale * t.goal_dist +

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include "engine/core/error.h"
 #include "engine/geometry/so3.h"
@@ -205,6 +207,62 @@ TEST(ReorientEnv, ObservationSizesAndRanges) {
     EXPECT_GE(obs[q], 0.f);
     EXPECT_NEAR(Eigen::Vector4f(obs[q], obs[q + 1], obs[q + 2], obs[q + 3]).norm(), 1.f, 1e-4);
   }
+}
+
+// The reward's rotation distance before it used so3::geodesic: IsaacLab's
+// 2 asin(min(|vec(q_obj q_goal^-1)|, 1)).
+double isaaclab_rot_dist(const Eigen::Quaterniond& q_obj, const Eigen::Quaterniond& q_goal) {
+  const Eigen::Quaterniond d = q_obj.normalized() * q_goal.normalized().conjugate();
+  return 2.0 * std::asin(std::min(d.vec().norm(), 1.0));
+}
+
+TEST(ReorientEnv, RewardRotationDistanceIsTheGeodesicWithinRoundingOfIsaacLabsFormula) {
+  Rng rng(3);
+  double max_diff = 0, max_diff_small = 0;
+  for (int i = 0; i < 200000; ++i) {
+    const Eigen::Quaterniond a = so3::random_uniform(rng), b = so3::random_uniform(rng);
+    const double g = so3::geodesic(a, b);
+    // Not bit-identical (they round differently), and within 3.1 rad only: near pi the asin
+    // form loses digits (|vec| -> 1; up to ~1e-9 off), the atan2 form does not.
+    if (g <= 3.1) max_diff = std::max(max_diff, std::abs(g - isaaclab_rot_dist(a, b)));
+    // Around the success tolerance (a goal at most 0.2 rad away).
+    const Eigen::Quaterniond near = a * so3::from_axis_angle(so3::random_axis(rng),
+                                                             0.2 * rng.uniform());
+    max_diff_small =
+        std::max(max_diff_small, std::abs(so3::geodesic(a, near) - isaaclab_rot_dist(a, near)));
+  }
+  EXPECT_LE(max_diff, 1e-12);
+  EXPECT_LE(max_diff_small, 1e-15);
+
+  const ReorientTask task(resting_config());
+  const Eigen::Quaterniond a = so3::random_uniform(rng), b = so3::random_uniform(rng);
+  EXPECT_EQ(task.reward(task.p_ref(), a, b, Eigen::VectorXf::Zero(20)).rot_dist,
+            so3::geodesic(a, b));
+}
+
+TEST(ReorientEnv, RewardFormulaDoesNotChangeSuccessDecisionsOfARollout) {
+  // Goals close to the spawn orientation and a wide tolerance, so that goals are reached and
+  // re-sampled: the only way the rotation distance feeds back into the state.
+  TaskConfig c;
+  c.goal_sampling = GoalSampling::kRelative;
+  c.goal_angle = {0.0, 0.6};
+  c.success_tolerance = 0.4;
+  ReorientTask task(c);
+  EnvData env(task, 5);
+  Rng rng(8);
+  std::vector<float> a(20);
+  int successes = 0;
+  for (int s = 0; s < 300; ++s) {
+    for (auto& x : a) x = float(rng.uniform(-1, 1));
+    const Eigen::Quaterniond goal = env.goal();
+    const StepInfo info = env.step_auto(task, a.data());
+    if (info.terminated || info.truncated) continue;  // the world was reset
+    const double old = isaaclab_rot_dist(env.world().object_rotation(), goal);
+    ASSERT_NEAR(info.rot_dist, old, 1e-12) << "step " << s;
+    ASSERT_EQ(info.success, old <= c.success_tolerance) << "step " << s;
+    successes += info.success;
+  }
+  EXPECT_GT(successes, 0);
 }
 
 TEST(ReorientEnv, IdenticalSeedsGiveIdenticalResults) {
