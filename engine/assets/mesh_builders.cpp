@@ -5,11 +5,10 @@
 #include <memory>
 
 #include "engine/core/error.h"
+#include "engine/core/numbers.h"
 
 namespace reorient::mesh_build {
 namespace {
-
-constexpr float kPi = 3.14159265358979323846f;
 
 void add_quad(Mesh* m, int a, int b, int c, int d) {
   m->faces.emplace_back(a, b, c);
@@ -30,7 +29,7 @@ Mesh revolve(const Profile& profile, int segments, float phase) {
   for (int i = 1; i + 1 < n; ++i) {
     REORIENT_CHECK(profile[i].x() > 0.f, "revolve: interior profile points need r > 0");
     for (int j = 0; j < segments; ++j) {
-      const float t = phase + 2.f * kPi * static_cast<float>(j) / static_cast<float>(segments);
+      const float t = phase + 2.f * kPiF * static_cast<float>(j) / static_cast<float>(segments);
       m.vertices.emplace_back(profile[i].x() * std::cos(t), profile[i].x() * std::sin(t),
                               profile[i].y());
     }
@@ -119,7 +118,7 @@ Mesh rounded_box(const Eigen::Vector3f& size, float radius, int steps) {
     // Band lines at tan-spaced offsets project to equal angles on the rounded edge.
     std::vector<float> band;
     for (int s = steps; s >= 1; --s)
-      band.push_back(radius * std::tan(0.25f * kPi * static_cast<float>(s) / steps));
+      band.push_back(radius * std::tan(0.25f * kPiF * static_cast<float>(s) / steps));
     for (float b : band) lines[a].push_back(-inner - b);
     if (inner > 0.f) lines[a].push_back(-inner);  // at inner == 0 the two lines coincide
     lines[a].push_back(inner);
@@ -138,7 +137,7 @@ Mesh ellipsoid(const Eigen::Vector3f& radii, int rings, int segments) {
   REORIENT_CHECK(rings >= 2, "ellipsoid: rings >= 2");
   Profile p;
   for (int i = 0; i <= rings; ++i) {
-    const float t = kPi * static_cast<float>(i) / static_cast<float>(rings);
+    const float t = kPiF * static_cast<float>(i) / static_cast<float>(rings);
     p.emplace_back(i == 0 || i == rings ? 0.f : std::sin(t), -std::cos(t));
   }
   Mesh m = revolve(p, segments);
@@ -150,11 +149,11 @@ Mesh capsule(float radius, float z0, float z1, int rings, int segments) {
   REORIENT_CHECK(rings >= 1 && z1 >= z0, "capsule: rings >= 1 and z1 >= z0");
   Profile p{{0.f, z0 - radius}};
   for (int i = 1; i <= rings; ++i) {
-    const float t = 0.5f * kPi * static_cast<float>(i) / static_cast<float>(rings);
+    const float t = 0.5f * kPiF * static_cast<float>(i) / static_cast<float>(rings);
     p.emplace_back(radius * std::sin(t), z0 - radius * std::cos(t));
   }
   for (int i = z1 > z0 ? 0 : 1; i < rings; ++i) {
-    const float t = 0.5f * kPi * static_cast<float>(i) / static_cast<float>(rings);
+    const float t = 0.5f * kPiF * static_cast<float>(i) / static_cast<float>(rings);
     p.emplace_back(radius * std::cos(t), z1 + radius * std::sin(t));
   }
   p.emplace_back(0.f, z1 + radius);

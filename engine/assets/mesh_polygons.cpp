@@ -7,11 +7,10 @@
 
 #include "engine/assets/mesh_builders.h"
 #include "engine/core/error.h"
+#include "engine/core/numbers.h"
 
 namespace reorient::mesh_build {
 namespace {
-
-constexpr float kPi = 3.14159265358979323846f;
 
 using Vec2d = Eigen::Vector2d;
 
@@ -129,7 +128,7 @@ float signed_area2(const Polygon& p) {
 Polygon ellipse(const Eigen::Vector2f& centre, const Eigen::Vector2f& radii, int n, float start) {
   Polygon p;
   for (int i = 0; i < n; ++i) {
-    const float t = start + 2.f * kPi * static_cast<float>(i) / static_cast<float>(n);
+    const float t = start + 2.f * kPiF * static_cast<float>(i) / static_cast<float>(n);
     p.emplace_back(centre.x() + radii.x() * std::cos(t), centre.y() + radii.y() * std::sin(t));
   }
   return p;

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "engine/assets/objects.h"
+#include "engine/core/strings.h"
 
 namespace reorient {
 namespace {
@@ -276,11 +277,8 @@ ObjectModel load_obj(const fs::path& obj_path, std::vector<std::string>* warning
     }
   });
   if (faces.empty()) fail(obj_path, lines, "no faces in the file");
-  if (!ignored.empty()) {
-    std::string list;
-    for (const std::string& k : ignored) list += (list.empty() ? "" : ", ") + k;
-    warnings->push_back("'" + obj_path.string() + "': ignored statements: " + list);
-  }
+  if (!ignored.empty())
+    warnings->push_back("'" + obj_path.string() + "': ignored statements: " + join(ignored));
 
   // Materials of every library that loads; later definitions of a name win.
   std::map<std::string, Material> materials;

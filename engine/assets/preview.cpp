@@ -9,10 +9,10 @@
 #include <stdexcept>
 #include <vector>
 
+#include "engine/core/numbers.h"
+
 namespace reorient {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // The fixed camera: view direction (into the scene), right and up, all unit vectors.
 struct Camera {

@@ -10,6 +10,8 @@
 #include "engine/assets/objects.h"
 #include "engine/assets/procedural_objects.h"
 #include "engine/core/error.h"
+#include "engine/core/numbers.h"
+#include "engine/core/strings.h"
 
 namespace reorient {
 
@@ -20,11 +22,9 @@ using Eigen::Vector2f;
 using Eigen::Vector3f;
 using mesh_build::rgb255;
 
-constexpr float kPi = 3.14159265358979323846f;
-
 // Angle about +z in degrees, [0, 360).
 float azimuth_deg(const Vector3f& p) {
-  const float a = std::atan2(p.y(), p.x()) * 180.f / kPi;
+  const float a = std::atan2(p.y(), p.x()) * 180.f / kPiF;
   return a < 0.f ? a + 360.f : a;
 }
 
@@ -63,11 +63,11 @@ ObjectModel rubiks_cube() {
   // Rounded bands at both ends, three tan-spaced steps each (see rounded_box).
   std::vector<float> axis;
   const float inner = kHalf - kRound;
-  for (int s = 3; s >= 1; --s) axis.push_back(-inner - kRound * std::tan(kPi / 4.f * s / 3.f));
+  for (int s = 3; s >= 1; --s) axis.push_back(-inner - kRound * std::tan(kPiF / 4.f * s / 3.f));
   axis.push_back(-inner);
   axis.insert(axis.end(), lines.begin(), lines.end());
   axis.push_back(inner);
-  for (int s = 1; s <= 3; ++s) axis.push_back(inner + kRound * std::tan(kPi / 4.f * s / 3.f));
+  for (int s = 1; s <= 3; ++s) axis.push_back(inner + kRound * std::tan(kPiF / 4.f * s / 3.f));
   Mesh m = mesh_build::grid_box(axis, axis, axis);
 
   const Vector3f kColors[3][2] = {
@@ -131,10 +131,10 @@ ObjectModel tuna_can() {
   const float junction = std::asin(kTongue / kRingR);
   mesh_build::Polygon tab{{3.f, -kTongue}};
   const mesh_build::Polygon ring =
-      mesh_build::arc(ring_c, {kRingR, kRingR}, kPi + junction, 3.f * kPi - junction, 40);
+      mesh_build::arc(ring_c, {kRingR, kRingR}, kPiF + junction, 3.f * kPiF - junction, 40);
   tab.insert(tab.end(), ring.begin(), ring.end());
   const mesh_build::Polygon end =
-      mesh_build::arc(tongue_c, {kTongue, kTongue}, kPi / 2.f, 1.5f * kPi, 12);
+      mesh_build::arc(tongue_c, {kTongue, kTongue}, kPiF / 2.f, 1.5f * kPiF, 12);
   tab.insert(tab.end(), end.begin(), end.end() - 1);
   const mesh_build::Polygon hole = mesh_build::ellipse(ring_c, {6.f, 6.f}, 32);
   mesh_build::Boss rivet{mesh_build::ellipse(tongue_c, {2.f, 2.f}, 16), 0.35f, 0.f};
@@ -214,9 +214,8 @@ ObjectModel make_object(const std::string& name) {
   for (const auto& [n, build] : builders()) {
     if (n == name) return build();
   }
-  std::string list;
-  for (const std::string& n : object_names()) list += (list.empty() ? "" : ", ") + n;
-  throw std::invalid_argument("unknown object \"" + name + "\" (valid: " + list + ")");
+  throw std::invalid_argument("unknown object \"" + name + "\" (valid: " + join(object_names()) +
+                              ")");
 }
 
 const ObjectModel& library_object(const std::string& name) {

@@ -6,6 +6,7 @@
 
 #include "engine/assets/mesh_builders.h"
 #include "engine/assets/procedural_objects.h"
+#include "engine/core/numbers.h"
 #include "engine/core/rng.h"
 #include "engine/geometry/so3.h"
 
@@ -17,8 +18,6 @@ using Eigen::Vector3f;
 using mesh_build::mix;
 using mesh_build::rgb255;
 using mesh_build::smoothstep;
-
-constexpr float kPi = 3.14159265358979323846f;
 
 // A plane wave on the unit sphere: amplitude * cos(frequency * <d, axis> + phase).
 struct Wave {
@@ -36,7 +35,7 @@ std::vector<Wave> random_waves(Rng& rng, int n, float f_lo, float f_hi, float a_
     w.axis = so3::random_axis(rng).cast<float>();
     w.frequency = static_cast<float>(rng.uniform(f_lo, f_hi));
     w.amplitude = static_cast<float>(rng.uniform(a_lo, a_hi));
-    w.phase = static_cast<float>(rng.uniform(0.0, 2.0 * kPi));
+    w.phase = static_cast<float>(rng.uniform(0.0, 2.0 * kPiF));
     waves.push_back(w);
   }
   return waves;
@@ -51,7 +50,7 @@ float sum_waves(const std::vector<Wave>& waves, const Vector3f& d) {
 // Peach suture: 1 on the meridian at +y, fading over ~3 mm to either side and towards the
 // bottom, for a unit direction d.
 float suture(const Vector3f& d, float radius) {
-  const float dphi = std::remainder(std::atan2(d.y(), d.x()) - kPi / 2.f, 2.f * kPi);
+  const float dphi = std::remainder(std::atan2(d.y(), d.x()) - kPiF / 2.f, 2.f * kPiF);
   const float dist = radius * std::abs(dphi) * std::hypot(d.x(), d.y());
   return std::exp(-(dist / 3.f) * (dist / 3.f)) * smoothstep(-0.95f, -0.45f, d.z());
 }
@@ -70,7 +69,7 @@ ObjectModel peach() {
     const Vector3f d = v.normalized();
     const float alpha = std::acos(std::clamp(d.z(), -1.f, 1.f));  // from the top
     const float cavity = 3.f * std::exp(-(alpha / 0.2f) * (alpha / 0.2f));
-    const float tip = 0.8f * std::exp(-((kPi - alpha) / 0.12f) * ((kPi - alpha) / 0.12f));
+    const float tip = 0.8f * std::exp(-((kPiF - alpha) / 0.12f) * ((kPiF - alpha) / 0.12f));
     const float groove = 1.4f * suture(d, kR);
     return Vector3f(v * (1.f + sum_waves(shape, d)) + d * (tip - groove - cavity));
   });
@@ -153,7 +152,7 @@ ObjectModel pear() {
   });
 
   Mesh stem = mesh_build::capsule(1.5f, 0.f, 13.f, 4, 12);
-  const float tilt = 15.f * kPi / 180.f;
+  const float tilt = 15.f * kPiF / 180.f;
   transform(&stem, Eigen::AngleAxisf(tilt, Vector3f::UnitY()).toRotationMatrix(),
             Vector3f(lean(kTop), 0.f, kTop - 2.f));
   mesh_build::paint_vertices(&stem, [&](const Vector3f&) { return rgb255(105, 72, 38); });

@@ -5,6 +5,7 @@
 
 #include "engine/assets/mesh_builders.h"
 #include "engine/assets/procedural_objects.h"
+#include "engine/core/numbers.h"
 
 namespace reorient::procedural {
 namespace {
@@ -14,8 +15,6 @@ using Eigen::Vector2f;
 using Eigen::Vector3f;
 using mesh_build::Polygon;
 using mesh_build::rgb255;
-
-constexpr float kPi = 3.14159265358979323846f;
 
 // Scissors, one half in its own frame: blade along +y from the pivot at the origin, the
 // handle loop towards +x and -y, the whole half above z = 0.
@@ -32,7 +31,7 @@ Mesh scissors_half() {
   Mesh half = mesh_build::extrude(blade, {}, 0.1f, 2.6f, {screw});
   // Handle: a shank from the blade's end (slightly wider, so that no vertex is shared) to an
   // elliptical finger loop.
-  const float t1 = 155.f * kPi / 180.f, t2 = (70.f + 360.f) * kPi / 180.f;
+  const float t1 = 155.f * kPiF / 180.f, t2 = (70.f + 360.f) * kPiF / 180.f;
   Polygon handle{{-6.8f, kJunctionY}};
   const Polygon loop = mesh_build::arc(kLoopCentre, {24.f, 30.f}, t1, t2, 72);
   handle.insert(handle.end(), loop.begin(), loop.end());
@@ -101,7 +100,7 @@ ObjectModel scissors() {
   Mesh second = first;
   mesh_build::planar_uvs(&first, region, AlignedBox2f(Vector2f(0, 0), Vector2f(0.5f, 1)), texture);
   mesh_build::planar_uvs(&second, region, AlignedBox2f(Vector2f(0.5f, 0), Vector2f(1, 1)), texture);
-  transform(&second, Eigen::AngleAxisf(kPi, Vector3f::UnitY()).toRotationMatrix(),
+  transform(&second, Eigen::AngleAxisf(kPiF, Vector3f::UnitY()).toRotationMatrix(),
             Vector3f::Zero());
   append(&first, second);
   return finish_object("scissors", std::move(first), 0.082, {96.f, 202.f, 16.f});

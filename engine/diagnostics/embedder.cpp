@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "engine/core/error.h"
+#include "engine/core/numbers.h"
 #include "engine/learn/checkpoint.h"
 
 namespace reorient::diagnostics {
@@ -104,7 +105,7 @@ Eigen::MatrixXd embed_rotations(Embedder& embedder, const PointCloud& base,
 
 so3::Quat axis_rotation(int axis, double degrees) {
   REORIENT_CHECK(axis >= 0 && axis < 3, "axis is 0, 1 or 2");
-  return so3::from_axis_angle(Eigen::Vector3d::Unit(axis), degrees * M_PI / 180.0);
+  return so3::from_axis_angle(Eigen::Vector3d::Unit(axis), degrees * kPi / 180.0);
 }
 
 const char* axis_name(int axis) {

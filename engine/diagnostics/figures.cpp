@@ -7,6 +7,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "engine/core/numbers.h"
 #include "engine/core/rng.h"
 #include "engine/geometry/mesh.h"
 #include "engine/plot/plot.h"
@@ -106,7 +107,7 @@ cv::Mat calibration_figure(const std::vector<CalibrationResult>& results, const 
   f.title = label + ": latent distance vs geodesic angle";
   f.xlabel = "geodesic angle (rad)";
   f.ylabel = "latent distance";
-  f.xlim = std::array<double, 2>{0, M_PI};
+  f.xlim = std::array<double, 2>{0, kPi};
   f.width = 900;
   f.height = 620;
   for (std::size_t i = 0; i < results.size(); ++i) {
@@ -119,7 +120,7 @@ cv::Mat calibration_figure(const std::vector<CalibrationResult>& results, const 
     f.series.push_back(pts);
     plot::Series fit = series(r.object + "  R2 " + fmt3(r.fit.r2) + "  pearson " +
                                   fmt3(r.pearson) + "  spearman " + fmt3(r.spearman),
-                              {0.0, M_PI}, {r.fit.intercept, r.fit.intercept + r.fit.slope * M_PI},
+                              {0.0, kPi}, {r.fit.intercept, r.fit.intercept + r.fit.slope * kPi},
                               {});
     fit.style = plot::Series::Style::kLine;
     fit.rgb = colour;
@@ -182,8 +183,8 @@ cv::Mat splat(const std::vector<SplatLayer>& layers, double extent, const std::s
               int size) {
   cv::Mat img(size, size, CV_8UC3, kWhite);
   const Eigen::Matrix3d view =
-      (Eigen::AngleAxisd(25 * M_PI / 180, Eigen::Vector3d::UnitX()) *
-       Eigen::AngleAxisd(-35 * M_PI / 180, Eigen::Vector3d::UnitY())).toRotationMatrix();
+      (Eigen::AngleAxisd(25 * kPi / 180, Eigen::Vector3d::UnitX()) *
+       Eigen::AngleAxisd(-35 * kPi / 180, Eigen::Vector3d::UnitY())).toRotationMatrix();
   struct P { double depth; cv::Point at; cv::Scalar colour; };
   std::vector<P> pts;
   const double px_per_m = 0.45 * size / std::max(extent, 1e-6);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "engine/core/numbers.h"
 #include "engine/core/rng.h"
 #include "engine/geometry/mesh.h"
 
@@ -239,7 +240,7 @@ SymmetryResult symmetry_stress(Embedder& embedder, const ObjectModel& object,
         sp.cosine = cosine(d[p[0]].row(i).transpose(), d[p[1]].row(j).transpose());
         if (!std::isfinite(sp.cosine)) continue;
         sp.geodesic_deg = so3::geodesic(axis_rotation(p[0], sp.deg1), axis_rotation(p[1], sp.deg2)) *
-                          180.0 / M_PI;
+                          180.0 / kPi;
         sp.distance1 = d[p[0]].row(i).norm();
         sp.distance2 = d[p[1]].row(j).norm();
         all.push_back(sp);
@@ -281,7 +282,7 @@ CalibrationResult calibration(Embedder& embedder, const ObjectModel& object,
   const std::size_t n = static_cast<std::size_t>(embedder.num_points());
   for (int i = 0; i < s.pairs; ++i) {
     const so3::Quat q1 = so3::random_uniform(rng);
-    const double theta = rng.uniform(0, M_PI);
+    const double theta = rng.uniform(0, kPi);
     const so3::Quat q2 = (q1 * so3::random_at_angle(theta, rng)).normalized();
     for (const so3::Quat& q : {q1, q2}) {
       clouds.push_back(sample_surface(object.mesh, n, rng));
@@ -295,7 +296,7 @@ CalibrationResult calibration(Embedder& embedder, const ObjectModel& object,
   out.fit = stats::linear_fit(out.angle, out.distance);
   out.pearson = stats::pearson(out.angle, out.distance);
   out.spearman = stats::spearman(out.angle, out.distance);
-  out.binned = stats::bin_by(out.angle, out.distance, 0, M_PI, s.bins);
+  out.binned = stats::bin_by(out.angle, out.distance, 0, kPi, s.bins);
   return out;
 }
 

@@ -3,22 +3,17 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <utility>
 
 #include "engine/core/rng.h"
+#include "engine/core/timer.h"
 
 namespace reorient::diagnostics {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
 
 // Squared distances to the k nearest neighbours of every point (self excluded), ascending, ties
 // broken by index. Blocked brute force: D = |x_i|^2 + |x_j|^2 - 2 x_i.x_j on centred data.
@@ -310,10 +305,9 @@ TsneResult tsne(const Eigen::MatrixXd& X, const TsneOptions& o, const TsneCallba
   if (o.report_every < 1) bad("report_every", "must be >= 1");
 
   TsneResult r;
-  const auto t0 = Clock::now();
+  Stopwatch sw;
   const Affinities P = input_affinities(X, o.perplexity);
-  r.affinity_seconds = seconds_since(t0);
-  const auto t1 = Clock::now();
+  r.affinity_seconds = sw.lap();
   const Eigen::Index n = X.rows();
   const double plp = p_log_p(P);
   r.learning_rate = o.learning_rate ? *o.learning_rate
@@ -352,7 +346,7 @@ TsneResult tsne(const Eigen::MatrixXd& X, const TsneOptions& o, const TsneCallba
     }
   }
   r.embedding = std::move(Y);
-  r.optimise_seconds = seconds_since(t1);
+  r.optimise_seconds = sw.seconds();
   return r;
 }
 

@@ -4,10 +4,10 @@
 #include <stdexcept>
 #include <string>
 
+#include "engine/core/numbers.h"
+
 namespace reorient::so3 {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // |v| of the vector part.
 double vec_norm(const Quat& q) { return q.vec().norm(); }

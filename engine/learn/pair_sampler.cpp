@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "engine/core/numbers.h"
 #include "engine/geometry/mesh.h"
 #include "engine/geometry/point_cloud.h"
 #include "engine/geometry/so3.h"
@@ -80,8 +81,8 @@ PairBatch PairSampler::make_batch(const std::vector<PairPlan>& plans, std::size_
       const std::size_t idx = begin + static_cast<std::size_t>(k);
       const PairPlan& p = plans[idx];
       Rng rng = base.split(idx);
-      const double width = M_PI / angle_bins_;
-      const double theta = std::min(M_PI, (p.bin + rng.uniform()) * width);
+      const double width = kPi / angle_bins_;
+      const double theta = std::min(kPi, (p.bin + rng.uniform()) * width);
       const so3::Quat qa = so3::random_uniform(rng);
       const so3::Quat qb = (qa * so3::random_at_angle(theta, rng)).normalized();
       const int side = p.occlude ? 1 + static_cast<int>(rng.below(2)) : 0;

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "engine/core/numbers.h"
+
 namespace reorient::render {
 
 Intrinsics Intrinsics::from_fov(int width, int height, double fov_y_deg) {
@@ -15,7 +17,7 @@ Intrinsics Intrinsics::from_fov(int width, int height, double fov_y_deg) {
   Intrinsics k;
   k.width = width;
   k.height = height;
-  k.fy = static_cast<float>(0.5 * height / std::tan(0.5 * fov_y_deg * M_PI / 180.0));
+  k.fy = static_cast<float>(0.5 * height / std::tan(0.5 * fov_y_deg * kPi / 180.0));
   k.fx = k.fy;
   k.cx = 0.5f * width;
   k.cy = 0.5f * height;

@@ -1,7 +1,8 @@
 #include "engine/render/observation.h"
 
-#include <chrono>
 #include <stdexcept>
+
+#include "engine/core/timer.h"
 
 namespace reorient::render {
 
@@ -86,16 +87,15 @@ std::vector<PolicyObservation> observe(Renderer* renderer, const std::vector<Cam
   if (goals.size() != envs.size())
     throw std::invalid_argument("observe: " + std::to_string(goals.size()) + " goals for " +
                                 std::to_string(envs.size()) + " environments");
-  using clock = std::chrono::steady_clock;
   const RgbdBatch& batch = renderer->render(rig, envs);
   ObserveTimings t;
   t.draw_s = renderer->timings().draw_s;
   t.readback_s = renderer->timings().readback_s;
   std::vector<PolicyObservation> out(envs.size());
   for (std::size_t e = 0; e < envs.size(); ++e) {
-    auto t0 = clock::now();
+    Stopwatch sw;
     const PointCloud fused = fuse_views(batch, static_cast<int>(e), rig);
-    auto t1 = clock::now();
+    t.back_projection_s += sw.lap();
     PolicyObservation& o = out[e];
     o.current = resample_with_mask(fused, config.num_points, config.jitter_sigma,
                                    config.jitter_clip, config.shuffle, rng);
@@ -104,16 +104,13 @@ std::vector<PolicyObservation> observe(Renderer* renderer, const std::vector<Cam
       for (std::size_t i = 0; i < o.current.visible; ++i) s += o.current.cloud.xyz(i);
       o.current_centroid = s / static_cast<float>(o.current.visible);
     }
-    auto t2 = clock::now();
+    t.resampling_s += sw.lap();
     if (!goals[e].mesh)
       throw std::invalid_argument("observe: goal " + std::to_string(e) + " has no mesh");
     o.goal = goal_cloud(*goals[e].mesh, goals[e].orientation, goals[e].position, config.goal_points,
                         rng, goals[e].scale);
     o.goal_centroid = centroid(o.goal);
-    auto t3 = clock::now();
-    t.back_projection_s += std::chrono::duration<double>(t1 - t0).count();
-    t.resampling_s += std::chrono::duration<double>(t2 - t1).count();
-    t.goal_s += std::chrono::duration<double>(t3 - t2).count();
+    t.goal_s += sw.lap();
   }
   if (timings) *timings = t;
   return out;

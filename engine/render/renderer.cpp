@@ -1,10 +1,10 @@
 #include "engine/render/renderer.h"
 
+#include "engine/core/timer.h"
 #include "engine/geometry/mesh_simplify.h"
 
 #include <GLES3/gl32.h>
 
-#include <chrono>
 #include <stdexcept>
 #include <string>
 
@@ -78,9 +78,6 @@ void check_gl(const char* what) {
                              what);
 }
 
-double seconds_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
 
 }  // namespace
 
@@ -447,13 +444,12 @@ const RgbdBatch& Renderer::render(const std::vector<Camera>& cameras,
   b.rows = rows;
   b.fb_width = cols * w;
   b.fb_height = rows * h;
-  const auto t0 = std::chrono::steady_clock::now();
+  Stopwatch sw;
   sensor_target_->resize(b.fb_width, b.fb_height);
   draw_tiles(sensor_target_.get(), cameras, envs, cols, false, Eigen::Vector3f::Zero(), {});
-  timings_.draw_s = seconds_since(t0);
-  const auto t1 = std::chrono::steady_clock::now();
+  timings_.draw_s = sw.lap();
   read_back(sensor_target_.get(), b.fb_width, b.fb_height, &b.rgba, &b.depth);
-  timings_.readback_s = seconds_since(t1);
+  timings_.readback_s = sw.lap();
   return b;
 }
 

@@ -1,20 +1,16 @@
 #include "engine/sim/env_pool.h"
 
-#include <chrono>
 #include <cmath>
 #include <exception>
 #include <sstream>
 #include <stdexcept>
 
 #include "engine/core/error.h"
+#include "engine/core/timer.h"
 
 namespace reorient {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 bool state_finite(const HandWorld& w) {
   return w.joint_positions().allFinite() && w.joint_velocities().allFinite() &&
@@ -159,13 +155,12 @@ PoolStep EnvPool::reset() {
   float* critic = out.critic_obs.data_ptr<float>();
   const int da = actor_layout_->size(), dc = critic_layout().size();
   std::function<void(int)> body = [&](int i) {
-    const auto t0 = Clock::now();
+    Stopwatch sw;
     envs_[i]->reset(*task_);
     slots_[i].ret = 0;
     slots_[i].length = 0;
-    slots_[i].step_s += seconds_since(t0);
+    slots_[i].step_s += sw.lap();
     ObsParts parts;
-    const auto t1 = Clock::now();
     envs_[i]->observe(*task_, &parts, false);
     if (!parts_finite(parts)) {
       rebuild(i);
@@ -174,7 +169,7 @@ PoolStep EnvPool::reset() {
     write_observation(critic_layout(), parts, critic + std::int64_t(i) * dc);
     envs_[i]->add_actor_noise(*task_, &parts);
     write_observation(*actor_layout_, parts, actor + std::int64_t(i) * da);
-    slots_[i].obs_s += seconds_since(t1);
+    slots_[i].obs_s += sw.seconds();
   };
   parallel_for(body);
   long total = 0;
@@ -198,7 +193,7 @@ PoolStep EnvPool::step(const torch::Tensor& actions) {
 
   std::function<void(int)> body = [&](int i) {
     Slot& s = slots_[i];
-    const auto t0 = Clock::now();
+    const Stopwatch total;
     const StepInfo info = envs_[i]->step(*task_, act + std::int64_t(i) * na);
     s.reward = static_cast<float>(info.reward);
     s.ret += info.reward;
@@ -210,9 +205,9 @@ PoolStep EnvPool::step(const torch::Tensor& actions) {
     double obs_s = 0;
     bool observed = false;
     if (!s.terminated && !s.truncated) {
-      const auto t1 = Clock::now();
+      const Stopwatch sw;
       envs_[i]->observe(*task_, &parts, false);
-      obs_s += seconds_since(t1);
+      obs_s += sw.seconds();
       observed = true;
       if (!parts_finite(parts)) s.fault = s.terminated = true, observed = false;
     }
@@ -227,21 +222,21 @@ PoolStep EnvPool::step(const torch::Tensor& actions) {
       else envs_[i]->reset(*task_);
     }
     if (!observed) {
-      const auto t1 = Clock::now();
+      const Stopwatch sw;
       envs_[i]->observe(*task_, &parts, false);
       if (!parts_finite(parts)) {  // a fresh episode that is not finite: rebuild once more
         rebuild(i);
         envs_[i]->observe(*task_, &parts, false);
       }
-      obs_s += seconds_since(t1);
+      obs_s += sw.seconds();
     }
-    const auto t2 = Clock::now();
+    const Stopwatch write_sw;
     write_observation(critic_layout(), parts, critic + std::int64_t(i) * dc);
     envs_[i]->add_actor_noise(*task_, &parts);
     write_observation(*actor_layout_, parts, actor + std::int64_t(i) * da);
-    obs_s += seconds_since(t2);
+    obs_s += write_sw.seconds();
     s.obs_s += obs_s;
-    s.step_s += seconds_since(t0) - obs_s;
+    s.step_s += total.seconds() - obs_s;
   };
   parallel_for(body);
 

@@ -5,6 +5,7 @@
 
 #include "engine/assets/objects.h"
 #include "engine/core/error.h"
+#include "engine/core/numbers.h"
 #include "engine/geometry/so3.h"
 
 namespace reorient {
@@ -12,8 +13,6 @@ namespace {
 
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Palm point under the object's spawn position (palm frame): centre of the flat palm face.
 const Vector3d kPalmSpawnPoint(0.005, -0.012, 0.055);
@@ -69,11 +68,8 @@ RandomizationConfig paper_randomization() {
 
 void TaskConfig::validate(const std::string& path) const {
   const auto& names = object_names();
-  if (std::find(names.begin(), names.end(), object) == names.end()) {
-    std::string valid;
-    for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
-    throw ConfigError(path + ".object", "unknown object \"" + object + "\"; valid: " + valid);
-  }
+  if (std::find(names.begin(), names.end(), object) == names.end())
+    throw ConfigError(path + ".object", "unknown object \"" + object + "\"; valid: " + join(names));
   if (goal_angle[0] > goal_angle[1])
     throw ConfigError(path + ".goal_angle", "range must have lo <= hi");
   randomization.validate(path + ".randomization");
