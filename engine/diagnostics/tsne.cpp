@@ -14,7 +14,6 @@
 namespace reorient::diagnostics {
 namespace {
 
-
 // Squared distances to the k nearest neighbours of every point (self excluded), ascending, ties
 // broken by index. Blocked brute force: D = |x_i|^2 + |x_j|^2 - 2 x_i.x_j on centred data.
 void nearest_neighbours(const Eigen::MatrixXd& X, int k, std::vector<int>* idx,

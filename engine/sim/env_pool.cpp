@@ -11,7 +11,6 @@
 namespace reorient {
 namespace {
 
-
 bool state_finite(const HandWorld& w) {
   return w.joint_positions().allFinite() && w.joint_velocities().allFinite() &&
          w.object_position().allFinite() && w.object_rotation().coeffs().allFinite() &&
