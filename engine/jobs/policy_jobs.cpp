@@ -58,10 +58,10 @@ void add_preset_kind(JobRegistry* r, const std::string& name, const std::string&
 }  // namespace
 
 void PolicyTrainJobConfig::validate(const std::string& path) const {
-  if (method == PolicyMethod::kTeacher && env.actor_layout != "teacher")
+  if (method == PolicyMethod::kTeacher && env.actor_layout != ActorLayout::kTeacher)
     throw ConfigError(path + ".env.actor_layout",
-                      "method 'teacher' reads the 'teacher' layout, got '" + env.actor_layout +
-                          "'");
+                      "method 'teacher' reads the 'teacher' layout, got '" +
+                          std::string(enum_name(env.actor_layout)) + "'");
 }
 
 void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {

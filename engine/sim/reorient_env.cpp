@@ -5,6 +5,7 @@
 
 #include "engine/assets/objects.h"
 #include "engine/core/error.h"
+#include "engine/core/numbers.h"
 #include "engine/geometry/so3.h"
 
 namespace reorient {
@@ -12,8 +13,6 @@ namespace {
 
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Palm point under the object's spawn position (palm frame): centre of the flat palm face.
 const Vector3d kPalmSpawnPoint(0.005, -0.012, 0.055);
@@ -69,11 +68,8 @@ RandomizationConfig paper_randomization() {
 
 void TaskConfig::validate(const std::string& path) const {
   const auto& names = object_names();
-  if (std::find(names.begin(), names.end(), object) == names.end()) {
-    std::string valid;
-    for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
-    throw ConfigError(path + ".object", "unknown object \"" + object + "\"; valid: " + valid);
-  }
+  if (std::find(names.begin(), names.end(), object) == names.end())
+    throw ConfigError(path + ".object", "unknown object \"" + object + "\"; valid: " + join(names));
   if (goal_angle[0] > goal_angle[1])
     throw ConfigError(path + ".goal_angle", "range must have lo <= hi");
   randomization.validate(path + ".randomization");
@@ -117,9 +113,9 @@ ReorientTask::RewardTerms ReorientTask::reward(const Vector3d& p, const Quaterni
                                                const Eigen::VectorXf& action) const {
   RewardTerms t;
   t.goal_dist = (p - p_ref_).norm();
-  // 2 asin(min(|vec(q_obj q_goal^-1)|, 1)), as IsaacLab.
-  const Quaterniond d = q_obj.normalized() * q_goal.normalized().conjugate();
-  t.rot_dist = 2.0 * std::asin(std::min(d.vec().norm(), 1.0));
+  // IsaacLab's 2 asin(min(|vec(q_obj q_goal^-1)|, 1)) in the stable atan2 form (the same
+  // angle, within 1e-12 below 3.1 rad; asin loses digits near pi).
+  t.rot_dist = so3::geodesic(q_obj, q_goal);
   t.success = t.rot_dist <= config_.success_tolerance;
   t.fell = t.goal_dist >= config_.fall_dist;
   t.reward = config_.dist_reward_scale * t.goal_dist +
@@ -130,17 +126,17 @@ ReorientTask::RewardTerms ReorientTask::reward(const Vector3d& p, const Quaterni
 }
 
 Quaterniond ReorientTask::sample_goal(Rng& rng, const Quaterniond& current) const {
-  if (config_.goal_sampling == "uniform") return so3::random_uniform(rng);
-  if (config_.goal_sampling == "isaaclab") return isaaclab_rotation(rng);
-  // "relative"
+  if (config_.goal_sampling == GoalSampling::kUniform) return so3::random_uniform(rng);
+  if (config_.goal_sampling == GoalSampling::kIsaacLab) return isaaclab_rotation(rng);
+  // GoalSampling::kRelative
   const double theta = uniform(rng, config_.goal_angle);
   Vector3d axis;
-  if (config_.goal_axis == "random") {
+  if (config_.goal_axis == GoalAxis::kRandom) {
     axis = so3::random_axis(rng);
   } else {
-    axis = config_.goal_axis == "x" ? Vector3d::UnitX()
-           : config_.goal_axis == "y" ? Vector3d::UnitY()
-                                      : Vector3d::UnitZ();
+    axis = config_.goal_axis == GoalAxis::kX   ? Vector3d::UnitX()
+           : config_.goal_axis == GoalAxis::kY ? Vector3d::UnitY()
+                                               : Vector3d::UnitZ();
     if (rng.uniform(0, 1) < 0.5) axis = -axis;
   }
   return (Quaterniond(Eigen::AngleAxisd(theta, axis)) * current.normalized()).normalized();
@@ -173,10 +169,13 @@ void EnvData::reset(const ReorientTask& task) {
   Vector3d p = task.default_object_pos();
   for (int i = 0; i < 3; ++i) p[i] += c.reset_position_noise * rng_.uniform(-1, 1);
   Quaterniond rot = Quaterniond::Identity();
-  if (c.object_reset_rotation == "isaaclab") rot = isaaclab_rotation(rng_);
-  else if (c.object_reset_rotation == "uniform") rot = so3::random_uniform(rng_);
+  if (c.object_reset_rotation == ResetRotation::kIsaacLab) rot = isaaclab_rotation(rng_);
+  else if (c.object_reset_rotation == ResetRotation::kUniform) rot = so3::random_uniform(rng_);
   // Hand: q = default + noise * (dmin + (dmax - dmin) * u / 2), u ~ U(-1, 1) (IsaacLab), clamped.
-  Eigen::VectorXd q(n), qd(n);
+  Eigen::VectorXd& q = q_;
+  Eigen::VectorXd& qd = qd_;
+  q.resize(n);
+  qd.resize(n);
   for (int j = 0; j < n; ++j) {
     const HandLink& l = hand.links[j];
     const double u = rng_.uniform(-1, 1);
@@ -241,8 +240,8 @@ StepInfo EnvData::step(const ReorientTask& task, const float* action) {
     goal_ = task.sample_goal(rng_, world_->object_rotation());
     if (c.max_consecutive_success > 0) episode_steps_ = 0;
   }
-  const bool finite = world_->object_position().allFinite() &&
-                      world_->joint_positions().allFinite();
+  world_->joint_positions(&q_);
+  const bool finite = world_->object_position().allFinite() && q_.allFinite();
   info.terminated = t.fell || !finite;
   info.truncated = episode_steps_ >= c.episode_length ||
                    (c.max_consecutive_success > 0 && successes_ >= c.max_consecutive_success);
@@ -263,7 +262,10 @@ void EnvData::observe(const ReorientTask& task, ObsParts* parts, bool noisy) con
   const HandModel& hand = task.hand();
   const Eigen::Isometry3d inv = task.hand_frame().inverse();
   const Quaterniond r_inv(inv.rotation());
-  const Eigen::VectorXd q = world_->joint_positions(), qd = world_->joint_velocities();
+  world_->joint_positions(&q_);
+  world_->joint_velocities(&qd_);
+  const Eigen::VectorXd& q = q_;
+  const Eigen::VectorXd& qd = qd_;
   const float vs = float(c.vel_obs_scale);
   float* jp = parts->part(ObsPart::kJointPos);
   float* jv = parts->part(ObsPart::kJointVel);
@@ -272,12 +274,13 @@ void EnvData::observe(const ReorientTask& task, ObsParts* parts, bool noisy) con
     jp[j] = float((2 * q[j] - hi - lo) / (hi - lo));
     jv[j] = vs * float(qd[j]);
   }
-  std::vector<Eigen::Isometry3d> poses;
-  std::vector<Vector3d> lin, ang;
-  world_->link_poses(&poses);
-  world_->link_velocities(&lin, &ang);
-  std::vector<Eigen::Matrix<double, 6, 1>> wrench;
-  world_->fingertip_wrenches(&wrench);
+  const std::vector<Eigen::Isometry3d>& poses = link_poses_;
+  const std::vector<Vector3d>& lin = link_lin_;
+  const std::vector<Vector3d>& ang = link_ang_;
+  const std::vector<Eigen::Matrix<double, 6, 1>>& wrench = tip_wrenches_;
+  world_->link_poses(&link_poses_);
+  world_->link_velocities(&link_lin_, &link_ang_);
+  world_->fingertip_wrenches(&tip_wrenches_);
   for (std::size_t k = 0; k < hand.fingertips.size(); ++k) {
     const int l = hand.fingertips[k];
     const Eigen::Isometry3d local = inv * poses[l];
