@@ -23,12 +23,12 @@ std::unique_ptr<EncoderEmbedder> EncoderEmbedder::from_checkpoint(const std::fil
   return std::make_unique<EncoderEmbedder>(std::move(model), std::move(info), batch_size);
 }
 
-std::unique_ptr<EncoderEmbedder> EncoderEmbedder::untrained(const std::string& preset,
+std::unique_ptr<EncoderEmbedder> EncoderEmbedder::untrained(Preset preset,
                                                             std::uint64_t seed, int batch_size) {
-  const nn::EncoderConfig arch = nn::encoder_preset(preset, "config.preset");
+  const nn::EncoderConfig arch = nn::encoder_preset(preset);
   torch::manual_seed(seed);
   nn::PointNet2Encoder model(arch, "config.encoder");
-  json info = {{"type", "encoder"}, {"preset", preset}, {"trained", false}, {"seed", seed},
+  json info = {{"type", "encoder"}, {"preset", enum_name(preset)}, {"trained", false}, {"seed", seed},
                {"embedding_dim", arch.embedding_dim}, {"num_points", arch.num_points}};
   return std::make_unique<EncoderEmbedder>(std::move(model), std::move(info), batch_size);
 }

@@ -54,7 +54,7 @@ class EncoderEmbedder : public Embedder {
   static std::unique_ptr<EncoderEmbedder> from_checkpoint(const std::filesystem::path& path,
                                                           int batch_size = 64);
   /// An untrained encoder of `preset` initialised after torch::manual_seed(seed).
-  static std::unique_ptr<EncoderEmbedder> untrained(const std::string& preset, std::uint64_t seed,
+  static std::unique_ptr<EncoderEmbedder> untrained(Preset preset, std::uint64_t seed,
                                                     int batch_size = 64);
 
   torch::Tensor embed(const torch::Tensor& clouds, const std::vector<so3::Quat>& rotations) override;

@@ -35,7 +35,7 @@ Session open(const DiagnosticsSource& src, RunContext& ctx) {
     s.label = "analytic";
   } else if (src.untrained) {
     s.embedder = EncoderEmbedder::untrained(src.preset, src.torch_seed, src.batch_size);
-    s.label = "untrained " + src.preset;
+    s.label = std::string("untrained ") + enum_name(src.preset);
   } else {
     s.embedder = EncoderEmbedder::from_checkpoint(src.checkpoint, src.batch_size);
     s.label = "trained";

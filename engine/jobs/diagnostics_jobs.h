@@ -31,7 +31,7 @@ class JobRegistry;
 struct DiagnosticsSource {
   std::string checkpoint;
   bool untrained = false;
-  std::string preset = "small";
+  Preset preset = Preset::kSmall;
   std::uint64_t torch_seed = 0;
   bool analytic = false;
   double analytic_scale = 1.0;
@@ -44,8 +44,7 @@ struct DiagnosticsSource {
   void visit_source(V& v) {
     v("checkpoint", checkpoint, "encoder checkpoint (.pt written by encoder.train)");
     v("untrained", untrained, "use an untrained encoder of `preset` instead of a checkpoint");
-    v("preset", preset, "architecture preset of the untrained encoder",
-      Rule().one_of(nn::encoder_preset_names()));
+    v("preset", preset, "architecture preset of the untrained encoder");
     v("torch_seed", torch_seed, "torch seed of the untrained encoder's initialisation");
     v("analytic", analytic, "test embedder z = analytic_scale * vec(R) (ignores the points)");
     v("analytic_scale", analytic_scale, "scale of the analytic embedder", Rule().gt(0));

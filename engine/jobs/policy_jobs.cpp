@@ -27,13 +27,9 @@ template <class C>
 json resolve_with_preset(const json& user) {
   C base{};
   if (user.is_object() && user.contains("preset") && user["preset"].is_string()) {
-    const std::string name = user["preset"].get<std::string>();
-    try {
-      base.ppo = learn::ppo_preset(name);
-    } catch (const ConfigError& e) {
-      throw ConfigError("config.preset", e.reason());
-    }
-    base.preset = name;
+    const Preset preset = parse_enum<Preset>(user["preset"].get<std::string>(), "config.preset");
+    base.ppo = learn::ppo_preset(preset);
+    base.preset = preset;
   }
   json doc = config::to_json(base);
   if (user.is_object()) doc.merge_patch(user);

@@ -15,8 +15,9 @@
 //                 warning is logged and the evaluation runs without frames.
 //   ppo.classic   PPO on the point-mass reach (engine/learn/classic_control.h): a minute-long
 //                 end-to-end check of PPO, the runner, metrics and checkpoints.
-// The `preset` field ("small" | "paper") supplies the defaults of `ppo`; keys given in `ppo`
-// override them (resolution: preset -> JSON merge of the user's config -> validation).
+// The `preset` field (engine/core/preset.h: "small" | "paper") supplies the defaults of `ppo`;
+// keys given in `ppo` override them (resolution: preset -> JSON merge of the user's config ->
+// validation).
 #pragma once
 
 #include <string>
@@ -62,17 +63,16 @@ REORIENT_ENUM_NAMES(EvalActions, {EvalActions::kDeterministic, "deterministic"},
 
 struct PolicyTrainJobConfig {
   PolicyMethod method = PolicyMethod::kTeacher;
-  std::string preset = "small";
+  Preset preset = Preset::kSmall;
   EnvPoolConfig env;
-  learn::PpoConfig ppo = learn::ppo_preset("small");
+  learn::PpoConfig ppo = learn::ppo_preset(Preset::kSmall);
   int torch_threads = 1;  ///< libtorch intra-op threads for the networks (env threads: env.threads)
   PolicyTrainEvalConfig eval;
 
   template <class V>
   void visit(V& v) {
     v("method", method, "what the actor reads");
-    v("preset", preset, "PPO preset supplying the defaults of `ppo`",
-      Rule().one_of({"small", "paper"}));
+    v("preset", preset, "PPO preset supplying the defaults of `ppo`");
     v("env", env, "the vectorised reorientation environments");
     v("ppo", ppo, "PPO (defaults from `preset`)");
     v("torch_threads", torch_threads, "libtorch threads", Rule().ge(1).le(256));
@@ -116,15 +116,14 @@ struct PolicyEvalJobConfig {
 };
 
 struct PpoClassicJobConfig {
-  std::string preset = "small";
+  Preset preset = Preset::kSmall;
   learn::PointReachConfig env;
-  learn::PpoConfig ppo = learn::ppo_preset("small");
+  learn::PpoConfig ppo = learn::ppo_preset(Preset::kSmall);
   int eval_envs = 128;  ///< deterministic evaluation episodes at the end
 
   template <class V>
   void visit(V& v) {
-    v("preset", preset, "PPO preset supplying the defaults of `ppo`",
-      Rule().one_of({"small", "paper"}));
+    v("preset", preset, "PPO preset supplying the defaults of `ppo`");
     v("env", env, "the point-mass reach task");
     v("ppo", ppo, "PPO (defaults from `preset`)");
     v("eval_envs", eval_envs, "evaluation episodes after training", Rule().ge(1));

@@ -21,7 +21,7 @@ void EncoderTrainConfig::validate(const std::string& path) const {
 }
 
 nn::EncoderConfig EncoderTrainConfig::architecture() const {
-  return encoder ? *encoder : nn::encoder_preset(preset, "config.preset");
+  return encoder ? *encoder : nn::encoder_preset(preset);
 }
 
 std::vector<ObjectModel> load_training_objects(const EncoderTrainConfig& config,

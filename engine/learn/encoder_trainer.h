@@ -53,7 +53,7 @@ struct AdamConfig {
 };
 
 struct EncoderTrainConfig {
-  std::string preset = "paper";  ///< architecture preset, unless `encoder` is given
+  Preset preset = Preset::kPaper;  ///< architecture preset, unless `encoder` is given
   std::optional<nn::EncoderConfig> encoder;
   std::vector<std::string> objects = {"peach", "pear", "rubiks_cube", "tuna_can"};
   std::vector<std::string> mesh_paths;  ///< extra real meshes (OBJ) trained alongside
@@ -73,8 +73,7 @@ struct EncoderTrainConfig {
 
   template <class V>
   void visit(V& v) {
-    v("preset", preset, "encoder architecture preset (ignored when `encoder` is set)",
-      Rule().one_of(nn::encoder_preset_names()));
+    v("preset", preset, "encoder architecture preset (ignored when `encoder` is set)");
     v("encoder", encoder, "explicit encoder architecture; null = the preset");
     v("objects", objects, "library objects to train on (one encoder for all)",
       Rule().one_of(object_names()));

@@ -8,19 +8,18 @@
 
 namespace reorient::learn {
 
-PpoConfig ppo_preset(const std::string& name) {
+PpoConfig ppo_preset(Preset preset) {
   PpoConfig c;
-  if (name == "paper") return c;
-  if (name == "small") {
-    c.policy.actor_hidden = {128, 128};
-    c.policy.critic_hidden = {128, 128};
-    c.runner.num_steps_per_env = 32;
-    c.runner.iterations = 300;
-    c.runner.save_interval = 25;
-    return c;
-  }
-  throw ConfigError("preset", "unknown PPO preset '" + name + "' (valid: paper, small)");
+  if (preset == Preset::kPaper) return c;
+  c.policy.actor_hidden = {128, 128};  // small
+  c.policy.critic_hidden = {128, 128};
+  c.runner.num_steps_per_env = 32;
+  c.runner.iterations = 300;
+  c.runner.save_interval = 25;
+  return c;
 }
+
+PpoConfig ppo_preset(const std::string& name) { return ppo_preset(parse_enum<Preset>(name, "preset")); }
 
 torch::Tensor surrogate_loss(const torch::Tensor& log_prob, const torch::Tensor& old_log_prob,
                              const torch::Tensor& advantages, double clip) {

@@ -1,6 +1,6 @@
-// PPO configuration (RSL-RL's PPO, ../shared/research/isaaclab_rslrl.md §2): every number of the
-// policy networks, the update and the runner. Presets: ppo_preset("paper") is the paper's
-// appendix ("Policy and Baseline Architecture Details"), ppo_preset("small") a 2-core variant.
+// PPO configuration (RSL-RL's PPO): every number of the policy networks, the update and the
+// runner. Presets (engine/core/preset.h): ppo_preset(Preset::kPaper) is the paper's appendix
+// ("Policy and Baseline Architecture Details"), ppo_preset(Preset::kSmall) a 2-core variant.
 //
 // Example:
 //   learn::PpoConfig cfg = learn::ppo_preset("small");
@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "engine/core/config.h"
+#include "engine/core/preset.h"
 
 namespace reorient::learn {
 
@@ -152,9 +153,10 @@ struct PpoConfig {
   }
 };
 
-/// Named presets: "paper" (the defaults above) and "small" (2-core: hidden (128, 128),
-/// 32 steps per env, 300 iterations, otherwise the paper's update). Throws ConfigError("preset")
-/// for another name.
+/// The presets (engine/core/preset.h): paper (the defaults above) and small (2-core: hidden
+/// (128, 128), 32 steps per env, 300 iterations, otherwise the paper's update).
+PpoConfig ppo_preset(Preset preset);
+/// The same by name; throws ConfigError("preset", ...) for another name.
 PpoConfig ppo_preset(const std::string& name);
 
 }  // namespace reorient::learn

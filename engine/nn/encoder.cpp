@@ -76,25 +76,23 @@ void EncoderConfig::validate(const std::string& path) const {
                           std::to_string(embedding_dim) + ", got " + std::to_string(head.back()));
 }
 
-std::vector<std::string> encoder_preset_names() { return {"paper", "small"}; }
-
 EncoderConfig encoder_preset(const std::string& name, const std::string& field) {
-  if (name == "paper") return EncoderConfig{};
-  if (name == "small") {
-    EncoderConfig c;
-    c.num_points = 512;
-    c.stages = {
-        {0.5, 0.20, 32, {6, 16, 16}},
-        {0.5, 0.40, 32, {19, 32, 32}},
-        {0.5, 0.60, 32, {35, 48, 128}},
-        {0.5, 1.00, 32, {131, 128, 128}},
-    };
-    c.head = {128, 128};
-    c.embedding_dim = 128;
-    return c;
-  }
-  throw ConfigError(field, "unknown encoder preset \"" + name + "\"; valid: [" +
-                               join(encoder_preset_names()) + "]");
+  return encoder_preset(parse_enum<Preset>(name, field));
+}
+
+EncoderConfig encoder_preset(Preset preset) {
+  if (preset == Preset::kPaper) return EncoderConfig{};
+  EncoderConfig c;  // small
+  c.num_points = 512;
+  c.stages = {
+      {0.5, 0.20, 32, {6, 16, 16}},
+      {0.5, 0.40, 32, {19, 32, 32}},
+      {0.5, 0.60, 32, {35, 48, 128}},
+      {0.5, 1.00, 32, {131, 128, 128}},
+  };
+  c.head = {128, 128};
+  c.embedding_dim = 128;
+  return c;
 }
 
 std::int64_t stage_centres(double ratio, std::int64_t n) {

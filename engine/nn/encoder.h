@@ -35,19 +35,13 @@
 //          widths ÷4), mean pooling, head 128->128->128 (the embedding stays 128-d, so the
 //          policy's 395-d observation is unchanged). At 256 points the same network reached a
 //          held-out r of only 0.89 (the tuna can at 0.84: its label, the cue to its rotation
-//          about the axis, was not resolved); 512 points reached 0.90-0.94 (README).
+//          about the axis, was not resolved); 512 points reached 0.90-0.94.
 // The first shared-MLP layer of each stage is applied to the N points and M centres before the
 // gather (the layer is linear, so this is the same function; encoder.cpp), which removes 38 % of
 // the small preset's multiply-adds; encoder_macs() still counts the reference's order. The later
 // layers run through row_parallel_linear.h (the GEMM's rows split over torch's threads) and
 // batch_norm_relu.h (BatchNorm + ReLU fused, on a stage's last layer with the max over K).
-// Measured on the 2-core development machine (`reorient bench encoder --presets small
-// --batches 16,32,64 --modes train,infer --seconds 3 --repeats 3`): small-preset training 227-233
-// clouds/s at batch 16-64, 2.6-2.8x the PyTorch baseline with tuned malloc (2.9-14x with stock
-// malloc), 81-83 GFLOP/s counted in the reference's order, about 0.45 of the machine's sgemm rate
-// (175-195 GFLOP/s with OpenBLAS on both cores); inference 695-789 clouds/s, 4-5x.
-// Paper preset (an earlier measurement, before the kernels above): forward + backward of 32
-// clouds ≈ 32 s, 6.2 GB peak memory, ≈ 0.2 GB per cloud.
+// Throughput and memory, measured with `reorient bench encoder`: docs/benchmarks.md.
 //
 // Example:
 //   EncoderConfig cfg = encoder_preset("paper");        // or config::parse<EncoderConfig>(j, path)
@@ -66,6 +60,7 @@
 #include <vector>
 
 #include "engine/core/config.h"
+#include "engine/core/preset.h"
 
 namespace reorient::nn {
 
@@ -130,11 +125,9 @@ struct EncoderConfig {
   void validate(const std::string& path) const;
 };
 
-/// Preset names accepted by encoder_preset, in order: "paper", "small".
-std::vector<std::string> encoder_preset_names();
-
-/// A named configuration (see the file comment). Throws ConfigError(field, ...) listing the
-/// valid names for an unknown one.
+/// The architecture of a preset (engine/core/preset.h; see the file comment).
+EncoderConfig encoder_preset(Preset preset);
+/// The same by name; throws ConfigError(field, ...) listing the valid names for another one.
 EncoderConfig encoder_preset(const std::string& name, const std::string& field = "preset");
 
 /// Centres kept by a stage with `ratio` from n input points: max(1, round(ratio·n)).

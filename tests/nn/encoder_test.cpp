@@ -27,8 +27,8 @@ torch::Tensor random_clouds(int64_t b, int64_t n) {
 }
 
 TEST(EncoderConfig, PresetsValidateAndRoundTripThroughJson) {
-  ASSERT_EQ(encoder_preset_names(), (std::vector<std::string>{"paper", "small"}));
-  for (const auto& name : encoder_preset_names()) {
+  ASSERT_EQ(enum_name_list<Preset>(), (std::vector<std::string>{"paper", "small"}));
+  for (const auto& name : enum_name_list<Preset>()) {
     const EncoderConfig c = encoder_preset(name);
     EXPECT_NO_THROW(c.validate(kPath)) << name;
     const json j = config::to_json(c);
@@ -36,6 +36,8 @@ TEST(EncoderConfig, PresetsValidateAndRoundTripThroughJson) {
   }
   // The defaults are the paper's configuration.
   EXPECT_EQ(config::to_json(EncoderConfig{}), config::to_json(encoder_preset("paper")));
+  EXPECT_EQ(config::to_json(encoder_preset(Preset::kSmall)),
+            config::to_json(encoder_preset("small")));
 }
 
 TEST(EncoderConfig, PaperPresetIsTheAppendixArchitecture) {
