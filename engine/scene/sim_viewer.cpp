@@ -59,7 +59,7 @@ std::unique_ptr<SimViewer> SimViewer::create(const ReorientTask& task,
   impl->config = config;
   impl->p_ref = task.p_ref();
   try {
-    impl->format = render::parse_frame_format(config.format);
+    impl->format = config.format;
     impl->gl = render::EglContext::create();
     impl->renderer = std::make_unique<render::Renderer>(impl->gl.get());
     for (const Mesh& m : hand_link_meshes(task.hand()))

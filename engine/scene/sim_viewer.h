@@ -34,7 +34,7 @@ struct SimViewerConfig {
   /// Camera position relative to p_ref (world, m): in front of the fingertips, to the side,
   /// above the palm.
   std::array<double, 3> offset{0.21, -0.24, 0.20};
-  std::string format = "jpeg";  ///< of the snapshots; sequences on disk are PNG
+  render::FrameFormat format = render::FrameFormat::kJpeg;  ///< of the snapshots; PNG on disk
   int jpeg_quality = 85;
   bool show_goal = true;
   /// Where the goal marker sits relative to p_ref (world, m) and its scale.
@@ -47,7 +47,7 @@ struct SimViewerConfig {
     v("height", height, "frame height (pixels)", Rule().ge(16).le(4096));
     v("fov_y_deg", fov_y_deg, "vertical field of view (degrees)", Rule().gt(0).lt(180));
     v("offset", offset, "camera position relative to p_ref (m, world)");
-    v("format", format, "snapshot encoding", Rule().one_of({"png", "jpeg"}));
+    v("format", format, "snapshot encoding");
     v("jpeg_quality", jpeg_quality, "JPEG quality", Rule().ge(1).le(100));
     v("show_goal", show_goal, "draw the goal orientation as a marker beside the hand");
     v("goal_offset", goal_offset, "goal marker position relative to p_ref (m, world)");

@@ -80,7 +80,7 @@ TEST(SimRollout, PublishesRenderedFramesOfTheScene) {
   c.frame_every = 10;
   c.viewer.width = 160;
   c.viewer.height = 120;
-  c.viewer.format = "png";
+  c.viewer.format = render::FrameFormat::kPng;
   MemoryContext ctx;
   run_sim_rollout(c, ctx);
   if (ctx.logged("frames disabled")) GTEST_SKIP() << "no EGL on this machine";
