@@ -18,7 +18,7 @@ namespace reorient {
 struct ObjectModel {
   std::string name;    ///< library name ("peach", ...) or the mesh file's folder name
   Mesh mesh;           ///< visual mesh, coloured; object frame, metres
-  double mass_kg = 0;  ///< from the YCB paper (../shared/ycb/README.md)
+  double mass_kg = 0;  ///< from the YCB object set's published masses
   Eigen::Vector3f extents = Eigen::Vector3f::Zero();  ///< nominal bounding-box size (m)
 };
 

@@ -1,7 +1,6 @@
 // The Shadow Dexterous Hand (E3M5, right hand) built in code from its published kinematics:
 // link tree, joint axes and limits, segment lengths, masses, inertias and collision primitives
-// (numbers: ../shared/research/isaaclab_rslrl.md section 3; the MuJoCo Menagerie model is the
-// cross-check). Independent of any physics engine: the simulator (engine/sim) turns it into a
+// (numbers: IsaacLab's Shadow Hand asset; the MuJoCo Menagerie model is the cross-check). Independent of any physics engine: the simulator (engine/sim) turns it into a
 // Bullet multibody and the renderer draws the same primitives.
 //
 // Frames. Every link frame sits at its joint; at q = 0 it is placed at `pos`/`rot` in the frame

@@ -6,8 +6,8 @@
 // BatchNorm forward (two passes), ReLU, max over K; backward max (zeros + scatter), ReLU
 // (threshold_backward), BatchNorm (two passes). ATen's BatchNorm kernels walk a 2-D input one
 // channel at a time with a stride of C, which is fast while the matrix fits in the cache and
-// slow beyond it (measured on the 2-core development machine, 65 536 × 128 float32: 48 ms for
-// the backward, against 3 ms for 32 768 × 128). Here every pass streams the rows in order, split
+// slow beyond it (8x slower per row once the matrix leaves the cache, docs/benchmarks.md).
+// Here every pass streams the rows in order, split
 // over torch's threads, with per-thread partial sums in double:
 //   batch_norm_relu      forward: statistics, then relu(γ·x̂ + β); backward: one reduction pass
 //                        over (y, dz), one pass writing dy. ReLU's mask is recomputed from y.

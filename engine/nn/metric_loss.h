@@ -2,7 +2,7 @@
 // two clouds of one object is regressed onto the SO(3) geodesic angle between their orientations,
 //   L = mean_i (||z1_i − z2_i||_2 − θ_i)²,   θ_i = d_SO(3)(q1_i, q2_i) ∈ [0, π].
 //
-// Numerics (shared/research/encoders_baselines.md §4):
+// Numerics:
 //  * θ is computed as 2·atan2(||v||, |w|) of the relative quaternion (w, v) = conj(q1) ⊗ q2. It
 //    equals 2·acos|<q1, q2>| but stays exact for tiny angles (acos of a dot rounded to 1 is blind
 //    below ≈5e-4 rad in float32) and needs no clamping. |w| handles the double cover q ≡ −q. Both

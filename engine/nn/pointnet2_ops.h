@@ -1,8 +1,8 @@
 // PointNet++ set-abstraction primitives on batched tensors: farthest point sampling (FPS), ball
 // query and grouping with relative coordinates.
 //
-// Conventions (they follow the reference implementations, charlesq34/pointnet2 and its PyTorch
-// ports; see shared/research/encoders_baselines.md §1 and §7):
+// Conventions (they follow the reference implementation, PointNet++ by Qi et al., and its
+// PyTorch ports):
 //  * Shapes: xyz (B, N, 3) float32 or float64; indices int64 on the device of the input.
 //  * FPS uses squared Euclidean distances. The running distance to the selected set starts at
 //    +infinity; the next point is the argmax of it, ties going to the LOWEST index. The first

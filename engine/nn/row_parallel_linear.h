@@ -8,8 +8,7 @@
 //   forward   y[rows]   = x[rows]·wᵀ
 //   backward  dx[rows]  = dy[rows]·w
 //             dw        = Σ_t dy[rows_t]ᵀ·x[rows_t]   (one (C_out, C_in) partial per thread)
-// Measured on the 2-core development machine, 65 536 × 48 × 128: 13.6 ms for torch::mm, 6.9 ms
-// split over two threads; the weight gradient 11.4 -> 5.8 ms.
+// On two cores this halves the GEMM time of a training step (docs/benchmarks.md).
 //
 // The row blocks depend only on the thread count, so the result is deterministic for a given
 // at::get_num_threads(); dw's summation order (and so its last bits) changes with it. Below

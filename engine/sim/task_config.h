@@ -1,6 +1,5 @@
-// Configuration of the in-hand reorientation task (IsaacLab Isaac-Repose-Cube-Shadow-Direct-v0
-// numbers as defaults, ../shared/research/isaaclab_rslrl.md section 1) and of its domain
-// randomisation. Plain structs with one `visit` (engine/core/config.h).
+// Configuration of the in-hand reorientation task (IsaacLab Isaac-Repose-Cube-Shadow-Direct-v0's
+// numbers as defaults) and of its domain randomisation. Plain structs with one `visit` (engine/core/config.h).
 #pragma once
 
 #include <array>
