@@ -36,12 +36,14 @@ set(REORIENT_BULLET_INCLUDE /usr/include/bullet)
 set(REORIENT_BULLET_LIBS BulletDynamics BulletCollision LinearMath)
 
 # --- the engine: one static library per module, dependencies pointing one way ---------------
-# core <- geometry <- assets, plot, nn <- render, sim, learn <- eval <- diagnostics <- jobs.  No HTTP, no SQL in engine/.
+# Dependencies point one way (docs/architecture.md): core <- geometry <- plot <- assets <- render,
+# sim <- scene; geometry <- nn <- learn <- eval (with sim) <- diagnostics; jobs on top of all.
+# No HTTP, no SQL in engine/.
 include(cmake/ReorientModule.cmake)
 reorient_module(core DEPS Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads OpenMP::OpenMP_CXX)
 target_compile_definitions(reorient_core PUBLIC REORIENT_VERSION="${PROJECT_VERSION}")
 reorient_module(geometry DEPS reorient_core)
-reorient_module(assets DEPS reorient_geometry ${OpenCV_LIBS})
+reorient_module(assets DEPS reorient_geometry reorient_plot ${OpenCV_LIBS})
 reorient_module(plot DEPS reorient_core ${OpenCV_LIBS})
 reorient_module(nn DEPS reorient_geometry ${TORCH_LIBRARIES})
 reorient_module(render DEPS reorient_assets reorient_plot ${REORIENT_EGL_LIB} ${REORIENT_GLES_LIB})

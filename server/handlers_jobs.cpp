@@ -61,8 +61,7 @@ void only_params(const httplib::Request& req, std::initializer_list<const char*>
     bool ok = false;
     for (const char* k : known) ok |= name == k;
     if (!ok) {
-      std::string list;
-      for (const char* k : known) list += std::string(list.empty() ? "" : ", ") + k;
+      const std::string list = join(std::vector<std::string>(known.begin(), known.end()));
       throw ApiError(400,
                      "unknown query parameter \"" + name.substr(0, 40) + "\"" +
                          (list.empty() ? " (this endpoint takes none)" : " (known: " + list + ")"),

@@ -170,9 +170,9 @@ const std::vector<JobColumn>& job_columns() {
 /// "SELECT id, kind, ... FROM jobs": the columns the row reader expects, in its order.
 const std::string& select_jobs() {
   static const std::string sql = [] {
-    std::string cols;
-    for (const auto& c : job_columns()) cols += std::string(cols.empty() ? "" : ", ") + c.sql;
-    return "SELECT " + cols + " FROM jobs";
+    std::vector<std::string> cols;
+    for (const auto& c : job_columns()) cols.emplace_back(c.sql);
+    return "SELECT " + join(cols) + " FROM jobs";
   }();
   return sql;
 }

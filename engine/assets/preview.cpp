@@ -139,10 +139,4 @@ cv::Mat render_preview(const PointCloud& cloud, const PreviewOptions& options) {
   return img;
 }
 
-std::string encode_png(const cv::Mat& image) {
-  std::vector<unsigned char> buf;
-  if (!cv::imencode(".png", image, buf)) throw std::runtime_error("encode_png: OpenCV failed");
-  return std::string(buf.begin(), buf.end());
-}
-
 }  // namespace reorient

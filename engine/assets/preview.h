@@ -23,7 +23,4 @@ struct PreviewOptions {
 /// gives the background and the triad.
 cv::Mat render_preview(const PointCloud& cloud, const PreviewOptions& options);
 
-/// PNG bytes of an image. Throws std::runtime_error if OpenCV cannot encode it.
-std::string encode_png(const cv::Mat& image);
-
 }  // namespace reorient

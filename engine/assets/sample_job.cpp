@@ -2,13 +2,13 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <stdexcept>
 
 #include "engine/assets/preview.h"
 #include "engine/core/error.h"
 #include "engine/geometry/ply.h"
 #include "engine/geometry/so3.h"
+#include "engine/plot/plot.h"
 
 namespace reorient {
 namespace {
@@ -81,18 +81,8 @@ void run_assets_sample(const AssetsSampleConfig& config, RunContext& ctx) {
   options.size = config.preview_size;
   options.caption = model->name + "\n" + format_quat(wxyz);
   options.frame = q;
-  Snapshot snap;
-  snap.kind = Snapshot::Kind::kFrame;
-  snap.name = "preview";
-  snap.mime = "image/png";
-  snap.bytes = encode_png(render_preview(cloud, options));
-  {
-    std::ofstream out(dir / "preview.png", std::ios::binary);
-    out.write(snap.bytes.data(), static_cast<std::streamsize>(snap.bytes.size()));
-    if (!out) throw RunError("cannot write " + (dir / "preview.png").string());
-  }
-  ctx.artifact("preview.png");
-  ctx.snapshot(snap);
+  publish_image(ctx, Snapshot::Kind::kFrame, "preview.png",
+                plot::encode_png(render_preview(cloud, options)));
 
   Eigen::AlignedBox3f box;
   for (std::size_t i = 0; i < cloud.size(); ++i) box.extend(Eigen::Vector3f(cloud.xyz(i)));

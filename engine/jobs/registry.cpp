@@ -40,19 +40,13 @@ JobSpec JobRegistry::validate(const json& spec) const {
       throw ConfigError(k, "unknown key (valid keys: kind, config, name)");
   }
   auto kit = spec.find("kind");
-  if (kit == spec.end()) throw ConfigError("kind", "missing (one of: " + [&] {
-                                  std::string s;
-                                  for (const auto& n : names()) s += (s.empty() ? "" : ", ") + n;
-                                  return s;
-                                }() + ")");
+  if (kit == spec.end()) throw ConfigError("kind", "missing (one of: " + join(names()) + ")");
   if (!kit->is_string())
     throw ConfigError("kind", "expected string, got " + config::detail::type_name(*kit));
   const JobKind* kind = find(kit->get<std::string>());
-  if (!kind) {
-    std::string s;
-    for (const auto& n : names()) s += (s.empty() ? "" : ", ") + n;
-    throw ConfigError("kind", "unknown kind \"" + kit->get<std::string>() + "\" (one of: " + s + ")");
-  }
+  if (!kind)
+    throw ConfigError("kind", "unknown kind \"" + kit->get<std::string>() + "\" (one of: " +
+                                  join(names()) + ")");
   JobSpec out;
   out.kind = kind->name;
   if (auto nit = spec.find("name"); nit != spec.end()) {
