@@ -187,7 +187,7 @@ TEST(RotationDiagnostics, CalibrationIsMonotonicWithTheHandComputedR2) {
 }
 
 TEST(RotationDiagnostics, UntrainedEncoderRunsAndGridErrorsNameTheField) {
-  auto enc = EncoderEmbedder::untrained("small", 3, 32);
+  auto enc = EncoderEmbedder::untrained(Preset::kSmall, 3, 32);
   EXPECT_EQ(enc->dim(), 128);
   AxisCosineSettings s;
   s.step_degrees = 60;
