@@ -348,13 +348,20 @@ Store::Lease Store::conn() {
 
 void Store::create_schema() {
   auto c = conn();
-  auto v = c->prepare("PRAGMA user_version");
-  v.step();
-  const auto version = v.i64(0);
+  // The version is read inside the write transaction: a statement left open from before it
+  // would hold a read snapshot, and BEGIN IMMEDIATE on a connection whose snapshot is older
+  // than another process's commit (a job process writing while the server restarts) fails
+  // with SQLITE_BUSY at once, without waiting on the busy timeout.
+  Txn t(*c);
+  std::int64_t version = 0;
+  {
+    auto v = c->prepare("PRAGMA user_version");
+    v.step();
+    version = v.i64(0);
+  }
   if (version > kSchemaVersion)
     throw StoreError(db_path_.string() + " was written by a newer reorient (schema " +
                      std::to_string(version) + ")");
-  Txn t(*c);
   c->exec(kSchema);
   c->exec("PRAGMA user_version = " + std::to_string(kSchemaVersion));
   t.commit();
