@@ -31,6 +31,11 @@ FinishedEpisode episode_from_json(const json& j, const std::string& path) {
   number("return", &e.ret);
   number("length", &e.length);
   number("successes", &e.successes);
+  if (!j.contains("successes") && j.contains("success")) {  // the point reach's older windows
+    bool success = false;
+    flag("success", &success);
+    e.successes = success ? 1 : 0;
+  }
   number("consecutive_successes", &e.consecutive_successes);
   number("rot_dist", &e.rot_dist);
   flag("dropped", &e.dropped);

@@ -30,8 +30,9 @@ struct FinishedEpisode {
 };
 
 json to_json(const FinishedEpisode& e);
-/// Reads what to_json wrote (missing keys keep their defaults). Throws ConfigError(path, ...)
-/// for a value of the wrong type.
+/// Reads what to_json wrote (missing keys keep their defaults; a window written before this
+/// record, with "success" but no "successes", reads success as one goal). Throws
+/// ConfigError(path, ...) for a value of the wrong type.
 FinishedEpisode episode_from_json(const json& j, const std::string& path = "episode");
 
 }  // namespace reorient

@@ -56,6 +56,23 @@ TEST(EpisodeTally, EveryEpisodeHasExactlyOneOutcome) {
   EXPECT_EQ(EpisodeTally{}.success_rate(), 0.0);
 }
 
+TEST(EpisodeRecord, ReadsWhatItWritesAndOlderWindows) {
+  FinishedEpisode e = episode(2, true, false, 31, 0.25);
+  e.consecutive_successes = 0.5;
+  const FinishedEpisode back = episode_from_json(to_json(e));
+  EXPECT_EQ(back.successes, 2);
+  EXPECT_TRUE(back.dropped);
+  EXPECT_EQ(back.length, 31);
+  EXPECT_DOUBLE_EQ(back.rot_dist, 0.25);
+  EXPECT_DOUBLE_EQ(back.consecutive_successes, 0.5);
+  // A point-reach window of an older checkpoint: {"return", "length", "success", ...}.
+  const FinishedEpisode old = episode_from_json(
+      json{{"return", 1.5}, {"length", 100}, {"success", true}, {"final_distance", 0.05}});
+  EXPECT_TRUE(old.success());
+  EXPECT_DOUBLE_EQ(old.ret, 1.5);
+  EXPECT_THROW(episode_from_json(json{{"length", "long"}}), ConfigError);
+}
+
 TEST(ProtocolEnv, OneEnvPerTrialEndedAtTheFirstSuccess) {
   EnvPoolConfig c;
   c.task.max_consecutive_success = 50;
