@@ -685,3 +685,69 @@ test('every diagnostic view: axis-delta cosine charts, t-SNE scatter, symmetry t
   t.diagnostic(`${REAL ? 'real' : 'mock'} server: ${charts.join(' ')}; t-SNE ${n} points; symmetry ${rows} pairs with a render`);
   assert.deepEqual(errors, []);
 });
+
+// ---- a vision policy's evaluation (the mock's policy.eval) --------------------------------------
+// What the engine's policy.eval and sim.rollout of a vision policy are to publish: per step the
+// clouds `obs_<object>_current` and `obs_<object>_goal`, the metrics `latent_distance` and
+// `geodesic_distance`; frames only when rendering. The real server's policy.eval does not yet,
+// so these run against the mock only.
+const NO_VISION = REAL ? 'the real server\'s policy.eval publishes no current/goal clouds yet (mock only)' : '';
+
+/** Submits `spec` over the API without waiting for it; → its id. */
+async function submitApi(spec) {
+  const headers = { 'Content-Type': 'application/json', 'Idempotency-Key': `browser-${Date.now()}-${Math.random()}` };
+  const r = await apiFetch('/api/jobs', { method: 'POST', headers, body: JSON.stringify(spec) });
+  assert.ok(r.ok, `${spec.kind} submitted: ${r.status} ${await r.clone().text()}`);
+  return String((await r.json()).id);
+}
+
+const failed = (responses) => responses.filter((r) => r.status >= 400).map((r) => `${r.status} ${new URL(r.url).pathname}${new URL(r.url).search}`);
+
+test('a live job with clouds and no frames asks for no frame: no 404, no console error', { timeout: 45000 }, async (t) => {
+  if (NO_VISION) return t.skip(NO_VISION);
+  const id = await submitApi({ kind: 'policy.eval', name: 'browser eval without frames', config: { steps: 48, num_points: 400 } });
+  const { page, errors, consoleErrors, responses } = await newPage(t);
+  await page.goto(`#/jobs/${id}`);
+  await page.waitForSelector('#cloud-view[data-points]', { timeout: 15000 });
+  await page.waitForSelector('.job-state .badge.state-succeeded', { timeout: 30000 });
+  await page.waitForFunction(() => (document.getElementById('job-log')?.textContent ?? '').includes('done'), null, { timeout: 10000 });
+  await page.waitForTimeout(500); // the end's reads (artifacts, log, frame refresh) settle
+  const snaps = await (await apiFetch(`/api/jobs/${id}/snapshots?limit=1000`)).json();
+  assert.ok(snaps.snapshots.some((s) => s.kind === 'cloud'), 'the job published clouds');
+  assert.ok(!snaps.snapshots.some((s) => s.kind === 'frame'), 'and no frame');
+  const frameRequests = responses.filter((r) => new URL(r.url).pathname.includes('/frames/'));
+  assert.deepEqual(frameRequests, [], 'no frame is asked for');
+  assert.deepEqual(failed(responses), [], 'no request fails');
+  assert.deepEqual(consoleErrors, [], 'nothing is logged as an error');
+  assert.ok(await page.locator('#frame-image').isHidden(), 'no frame is shown');
+  assert.ok(await page.locator('section[aria-labelledby="frame-h"]').isHidden(), 'the frame panel stays hidden');
+  t.diagnostic(`mock server: ${responses.length} responses, ${snaps.snapshots.length} cloud snapshots, no frame request`);
+  assert.deepEqual(errors, []);
+});
+
+test('a frame is asked for once a snapshot announces it, by that snapshot\'s name', { timeout: 45000 }, async (t) => {
+  if (NO_VISION) return t.skip(NO_VISION);
+  // the first frame at step 20 (2.5 s at the tests' speed): the page is open before it
+  const id = await submitApi({ kind: 'policy.eval', name: 'browser eval with frames', config: { steps: 40, num_points: 300, frames_from_step: 20 } });
+  const { page, errors, consoleErrors, responses } = await newPage(t);
+  await page.goto(`#/jobs/${id}`);
+  await page.waitForSelector('#cloud-view[data-points]', { timeout: 15000 });
+  await page.waitForFunction(() => document.getElementById('frame-image')?.naturalWidth > 0, null, { timeout: 20000 });
+  assert.ok(await page.locator('section[aria-labelledby="frame-h"]').isVisible(), 'the frame panel is shown');
+  await page.waitForSelector('.job-state .badge.state-succeeded', { timeout: 20000 });
+  await page.waitForTimeout(500);
+  // after the end the newest frame is shown (the frame of step 40)
+  const snaps = await (await apiFetch(`/api/jobs/${id}/snapshots?kind=frame&limit=1`)).json();
+  const newest = snaps.snapshots[0];
+  assert.equal(newest.step, 40);
+  await page.waitForFunction((sid) => document.getElementById('frame-image')?.dataset.sid === sid, String(newest.sid), { timeout: 5000 });
+  assert.match(await page.locator('section[aria-labelledby="frame-h"] .caption').textContent(), /eval_camera · step 40/);
+  const frameRequests = responses.filter((r) => new URL(r.url).pathname.endsWith('/frames/latest'));
+  assert.ok(frameRequests.length >= 1, 'the frame was fetched');
+  for (const r of frameRequests) assert.equal(new URL(r.url).searchParams.get('name'), 'eval_camera', `asked by name: ${r.url}`);
+  // the mock answers 404 to frames/latest until the first frame: none means none was asked early
+  assert.deepEqual(failed(responses), [], 'no request fails');
+  assert.deepEqual(consoleErrors, [], 'nothing is logged as an error');
+  t.diagnostic(`mock server: ${frameRequests.length} frame requests, newest frame sid ${newest.sid}`);
+  assert.deepEqual(errors, []);
+});

@@ -71,6 +71,26 @@ const KINDS = [
   },
   // diagnostics.sweep, .axis_cosine, .tsne, .symmetry, .calibration (mock_diagnostics.mjs)
   ...DIAGNOSTIC_KINDS,
+  {
+    // what the engine's policy.eval / sim.rollout of a vision policy publish: per step the
+    // observed and the goal cloud (`obs_<object>_current`, `obs_<object>_goal`), the latent
+    // distance |z_cur - z_goal| and the true geodesic distance d_R (rad); a scene cloud now and
+    // then; rendered frames only when asked for
+    kind: 'policy.eval',
+    description: 'Evaluate a vision policy (mock: current/goal observation clouds, latent and geodesic distance per step)',
+    schema: {
+      type: 'object', additionalProperties: false,
+      properties: {
+        object: { type: 'string', enum: OBJECTS, default: 'rubiks_cube', description: 'object to reorient' },
+        steps: { type: 'integer', minimum: 1, maximum: 100000, default: 40, description: 'policy steps (episodes of 20 steps)' },
+        num_points: { type: 'integer', minimum: 16, maximum: 20000, default: 800, description: 'points of each observation cloud' },
+        frames_from_step: { type: 'integer', minimum: 1, nullable: true, default: null, description: 'publish a rendered frame every 4 steps from this step on (null: no frames)' },
+      },
+    },
+    steps: 40,
+    stepMs: 250,
+    vision: true,
+  },
 ];
 
 function defaultsOf(schema) {
@@ -335,6 +355,7 @@ class Job {
 
   tick() {
     if (this.kind.diagnostic) return this.diagnosticTick();
+    if (this.kind.vision) return this.visionTick();
     const total = this.kind.steps;
     this.step++;
     const s = this.step;
@@ -363,6 +384,50 @@ class Job {
       this.addArtifact('cloud.ply', Buffer.from(ply));
       this.summary = { final_loss: this.metrics[this.metrics.length - 2].value, steps: total, object: this.config.object };
       this.addArtifact('summary.json', Buffer.from(JSON.stringify(this.summary, null, 2)));
+      this.logLine('done');
+      this.message = 'done';
+      this.setState('succeeded');
+    }
+  }
+
+  /** A vision policy's evaluation: the object turns towards a goal orientation about z in
+   * episodes of 20 steps; every 2nd step the observed and the goal cloud, every step the latent
+   * and the geodesic distance. */
+  visionTick() {
+    const total = this.config.steps;
+    this.step++;
+    const s = this.step;
+    const episode = Math.floor((s - 1) / 20);
+    const t = (s - 1) % 20;
+    const goalAngle = 0.9 + 1.3 * episode;
+    const geodesic = (2.4 - 0.3 * (episode % 3)) * Math.exp(-t / 6);
+    const angle = goalAngle - geodesic;
+    const noise = rng(s * 7919 + 13)() - 0.5;
+    const wall = Date.now() / 1000;
+    for (const [name, value] of [['latent_distance', 0.6 * geodesic + 0.05 + 0.04 * noise], ['geodesic_distance', geodesic], ['reward', -geodesic]]) {
+      const m = { step: s, name, value, wall_time: wall };
+      this.emit('metric', m);
+      this.metrics.push({ id: this.nextEventId - 1, ...m });
+    }
+    this.progress = s / total;
+    this.message = `step ${s}/${total} d_R ${geodesic.toFixed(3)} rad`;
+    this.emit('progress', { fraction: this.progress, message: this.message, eta_s: this.etaS() });
+    const n = this.config.num_points;
+    const obs = this.config.object;
+    if (s % 2 === 0 || s === total) {
+      this.snapshot('cloud', `obs_${obs}_current`, s, encodeCloud([fakeClouds(n, angle, 0)[0]]), 'application/x-reorient-cloud');
+      this.snapshot('cloud', `obs_${obs}_goal`, s, encodeCloud([fakeClouds(n, goalAngle, 0)[0]]), 'application/x-reorient-cloud');
+    }
+    if (s % 8 === 0) this.snapshot('cloud', 'scene', s, encodeCloud(fakeClouds(n, angle, 1)), 'application/x-reorient-cloud');
+    const from = this.config.frames_from_step;
+    if (from !== null && s >= from && (s - from) % 4 === 0) {
+      this.snapshot('frame', 'eval_camera', s, renderFramePng(fakeClouds(600, angle, 0)), 'image/png');
+    }
+    if (s >= total) {
+      clearInterval(this.timer);
+      this.timer = null;
+      this.summary = { steps: total, object: obs, final_geodesic_distance: geodesic };
+      this.addArtifact('eval.json', Buffer.from(JSON.stringify(this.summary, null, 2)));
       this.logLine('done');
       this.message = 'done';
       this.setState('succeeded');

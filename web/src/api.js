@@ -159,9 +159,9 @@ export const ENDPOINTS = {
   getLog: { method: 'GET', path: '/api/jobs/{id}/log', query: ['tail'], reads: [] },
   listArtifacts: { method: 'GET', path: '/api/jobs/{id}/artifacts', reads: ['artifacts[].path', 'artifacts[].size'] },
   getArtifact: { method: 'GET', path: '/api/jobs/{id}/artifacts/{path}', reads: [] },
-  listSnapshots: { method: 'GET', path: '/api/jobs/{id}/snapshots', reads: ['snapshots[].sid', 'snapshots[].kind', 'snapshots[].name', 'snapshots[].step'] },
+  listSnapshots: { method: 'GET', path: '/api/jobs/{id}/snapshots', query: ['kind', 'limit'], reads: ['snapshots[].sid', 'snapshots[].kind', 'snapshots[].name', 'snapshots[].step'] },
   getCloud: { method: 'GET', path: '/api/jobs/{id}/clouds/{sid}', reads: [] },
-  getLatestFrame: { method: 'GET', path: '/api/jobs/{id}/frames/latest', reads: [] },
+  getLatestFrame: { method: 'GET', path: '/api/jobs/{id}/frames/latest', query: ['name'], reads: [] },
 };
 
 /** The fields of an error answer (schema Problem) that ApiError reads. */

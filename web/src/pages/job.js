@@ -22,6 +22,9 @@ import { LogPanel } from '../ui/log_panel.js';
 import { MetricsPanel } from '../ui/metrics_panel.js';
 
 const JOB_POLL_MS = 5000;
+/** Clouds read from the listing: the newest of each name is among them unless a job publishes
+ * hundreds of names. */
+const CLOUD_LISTING = 500;
 
 export function mountJob(root, jobId) {
   let alive = true;
@@ -112,17 +115,16 @@ export function mountJob(root, jobId) {
     else if (s.kind === 'frame') frame.note(s);
   }
 
-  /** The snapshots published so far (newest first; the stream brings new ones). */
+  /** The snapshots published so far (the stream brings new ones): the newest clouds and the
+   * newest frame, each kind listed on its own so that the many clouds of a long run do not
+   * push its frames out of the listing's newest-first page. */
   async function loadSnapshots() {
-    try {
-      const list = normalizeSnapshotList(await get(apiPath('listSnapshots', { id: jobId })));
-      if (!alive) return;
-      for (const s of list) if (s.kind === 'cloud') cloud.note(s);
-      const frames = list.filter((s) => s.kind === 'frame');
-      if (frames.length) frame.note(frames.reduce((a, b) => (b.step >= a.step ? b : a)));
-    } catch {
-      // no snapshots to show
-    }
+    const list = (kind, limit) => get(apiPath('listSnapshots', { id: jobId }, { kind, limit }))
+      .then(normalizeSnapshotList, () => []); // none to show
+    const [clouds, frames] = await Promise.all([list('cloud', CLOUD_LISTING), list('frame', 1)]);
+    if (!alive) return;
+    cloud.noteAll(clouds.filter((s) => s.kind === 'cloud'));
+    for (const s of frames) if (s.kind === 'frame') frame.note(s);
   }
 
   function onEvent(type, data) {

@@ -59,6 +59,11 @@ export class CloudPanel {
     if (want) this.load(want);
   }
 
+  /** Snapshots of a listing (any order). */
+  noteAll(list) {
+    for (const s of list) this.note(s);
+  }
+
   async ensureViewer() {
     if (this.viewer) return this.viewer;
     if (!this.viewerLoading) {

@@ -1,6 +1,7 @@
-// The job page's latest rendered frame (`GET .../frames/latest`). Hidden until the job has
-// published a frame; the frame is asked for only once a frame snapshot is known (from the
-// snapshot listing or a `snapshot` event), so a job without frames makes no request that 404s.
+// The job page's latest rendered frame (`GET .../frames/latest?name=`). Hidden until the job
+// has published a frame; the frame is asked for only once a frame snapshot is known (from the
+// snapshot listing or a `snapshot` event), and by that snapshot's name, so a job without frames
+// makes no request that 404s and the image shown is the one the snapshot announced.
 //
 // A panel of pages/job.js: constructor(ctx) builds `el`; note(snapshot) takes a frame snapshot
 // (lib/jobs.js normalizeSnapshot) and shows the newest frame; refresh() reads it again when
@@ -40,7 +41,8 @@ export class FramePanel {
     }
     this.loading = true;
     try {
-      const blob = await get(apiPath('getLatestFrame', { id: this.ctx.jobId }), { as: 'blob' });
+      const snap = this.snap;
+      const blob = await get(apiPath('getLatestFrame', { id: this.ctx.jobId }, { name: snap.name }), { as: 'blob' });
       if (!this.ctx.alive()) return;
       const url = URL.createObjectURL(blob);
       await new Promise((resolve, reject) => {
@@ -52,7 +54,8 @@ export class FramePanel {
       this.url = url;
       this.img.hidden = false;
       this.el.hidden = false; // shown once the job has published a frame
-      this.caption.textContent = `${this.snap.name || 'frame'} · step ${this.snap.step}`;
+      this.img.dataset.sid = snap.sid;
+      this.caption.textContent = `${snap.name || 'frame'} · step ${snap.step}`;
     } catch (e) {
       if (!this.ctx.alive()) return;
       // a 404: the frame's file is gone (pruned); the next snapshot brings another
