@@ -751,3 +751,72 @@ test('a frame is asked for once a snapshot announces it, by that snapshot\'s nam
   t.diagnostic(`mock server: ${frameRequests.length} frame requests, newest frame sid ${newest.sid}`);
   assert.deepEqual(errors, []);
 });
+
+test('a current/goal cloud pair side by side: two viewers, one camera, updated live; other clouds as before', { timeout: 60000 }, async (t) => {
+  if (NO_VISION) return t.skip(NO_VISION);
+  const id = await submitApi({ kind: 'policy.eval', name: 'browser eval pair', config: { object: 'rubiks_cube', steps: 2000, num_points: 1500 } });
+  const { page, errors, consoleErrors, responses } = await newPage(t);
+  await page.goto(`#/jobs/${id}`);
+  const pair = page.locator('#cloud-pair[data-base="obs_rubiks_cube"]');
+  await pair.waitFor({ timeout: 15000 });
+  const cur = page.locator('#cloud-view-current');
+  const goal = page.locator('#cloud-view-goal');
+  await page.waitForSelector('#cloud-view-current[data-points] canvas', { timeout: 10000 });
+  await page.waitForSelector('#cloud-view-goal[data-points] canvas', { timeout: 10000 });
+  assert.equal(await cur.getAttribute('data-name'), 'obs_rubiks_cube_current');
+  assert.equal(await goal.getAttribute('data-name'), 'obs_rubiks_cube_goal');
+  assert.deepEqual(await pair.locator('figcaption.cloud-role').allTextContents(), ['current', 'goal'], 'labelled current and goal');
+  assert.equal(await pair.locator('.cloud-pair-title').textContent(), 'obs_rubiks_cube');
+
+  // side by side, the same size
+  const [bc, bg] = [await cur.boundingBox(), await goal.boundingBox()];
+  assert.ok(Math.abs(bc.y - bg.y) < 1 && bc.x + bc.width <= bg.x, `side by side: ${JSON.stringify([bc, bg])}`);
+  assert.ok(Math.abs(bc.width - bg.width) < 2 && Math.abs(bc.height - bg.height) < 2, 'of one size');
+  await page.waitForTimeout(300); // a frame after the last cloud
+  const fc = await nonBackgroundFraction(cur.locator('canvas'));
+  const fg = await nonBackgroundFraction(goal.locator('canvas'));
+  assert.ok(fc > 0.01 && fg > 0.01, `both viewers draw their cloud (${(fc * 100).toFixed(1)}% / ${(fg * 100).toFixed(1)}% of pixels)`);
+  const camera = async () => [await cur.getAttribute('data-camera'), await goal.getAttribute('data-camera')];
+  const [c0, g0] = await camera();
+  assert.ok(c0 && c0 === g0, `one camera for both: ${c0} / ${g0}`);
+
+  // live: both halves move on to later steps
+  const steps = async () => [Number(await cur.getAttribute('data-step')), Number(await goal.getAttribute('data-step'))];
+  const [s0c, s0g] = await steps();
+  await page.waitForFunction(([a, b]) => Number(document.getElementById('cloud-view-current').dataset.step) > a
+    && Number(document.getElementById('cloud-view-goal').dataset.step) > b, [s0c, s0g], { timeout: 10000 });
+  const [s1c, s1g] = await steps();
+
+  // dragging one view turns both
+  const goalBefore = await goal.locator('canvas').screenshot();
+  await page.mouse.move(bc.x + bc.width / 2, bc.y + bc.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(bc.x + bc.width / 2 + 110, bc.y + bc.height / 2 + 25, { steps: 4 });
+  await page.mouse.up();
+  await page.waitForFunction((before) => {
+    const c = document.getElementById('cloud-view-current').dataset.camera;
+    return c !== before && c === document.getElementById('cloud-view-goal').dataset.camera;
+  }, c0, { timeout: 5000 });
+  await page.waitForTimeout(200);
+  assert.ok(!goalBefore.equals(await goal.locator('canvas').screenshot()), 'the goal view turned with the current one');
+  await page.click('.cloud-panel button:has-text("Reset view")');
+  await page.waitForFunction(() => {
+    const c = document.getElementById('cloud-view-current').dataset.camera;
+    return c === document.getElementById('cloud-view-goal').dataset.camera;
+  }, null, { timeout: 5000 });
+
+  // the job's other cloud keeps its own viewer and selector, without the pair's halves
+  await page.waitForSelector('#cloud-view[data-name="scene"][data-points] canvas', { timeout: 10000 });
+  const names = await page.locator('#cloud-name option').evaluateAll((os) => os.map((o) => o.value));
+  assert.deepEqual(names, ['', 'scene']);
+  await page.waitForTimeout(300);
+  const fs1 = await nonBackgroundFraction(page.locator('#cloud-view canvas'));
+  assert.ok(fs1 > 0.005, `the single viewer draws the scene (${(fs1 * 100).toFixed(1)}%)`);
+
+  await page.click('#job-cancel');
+  await page.waitForSelector('.job-state .badge.state-cancelled', { timeout: 10000 });
+  assert.deepEqual(failed(responses), [], 'no request fails');
+  assert.deepEqual(consoleErrors, [], 'nothing is logged as an error');
+  t.diagnostic(`mock server: pair at steps ${s0c}/${s0g} then ${s1c}/${s1g}; ${(fc * 100).toFixed(1)}% / ${(fg * 100).toFixed(1)}% non-background; camera ${c0}`);
+  assert.deepEqual(errors, []);
+});

@@ -4,7 +4,8 @@
 
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { decodeCloud, cloudBounds, groupColors, GROUP_PALETTE, CloudFormatError } from '../../web/src/lib/cloud.js';
+import { decodeCloud, cloudBounds, groupColors, GROUP_PALETTE, CloudFormatError, unionBounds } from '../../web/src/lib/cloud.js';
+import { cloudLayout, newestByName, pairPart } from '../../web/src/lib/cloud_layout.js';
 import { Series, SeriesSet, ema } from '../../web/src/lib/series.js';
 import {
   estimateEta, isTerminal, metricPoint, normalizeArtifacts, normalizeJob, normalizeJobList, normalizeMetrics, normalizePresets, normalizeSnapshot,
@@ -71,6 +72,65 @@ test('cloudBounds and groupColors', () => {
   assert.deepEqual([...g.slice(0, 3)], GROUP_PALETTE[0]);
   assert.deepEqual([...g.slice(3, 6)], GROUP_PALETTE[1]);
   assert.deepEqual([...g.slice(6, 9)], GROUP_PALETTE[1]);
+});
+
+test('unionBounds frames several clouds at once and skips empty ones', () => {
+  const a = cloudBounds(new Float32Array([-1, 0, 0, 1, 2, 4]));
+  const b = cloudBounds(new Float32Array([0, -3, 1, 5, 0, 1]));
+  const u = unionBounds([a, cloudBounds(new Float32Array([])), b]);
+  assert.deepEqual(u.min, [-1, -3, 0]);
+  assert.deepEqual(u.max, [5, 2, 4]);
+  assert.deepEqual(u.center, [2, -0.5, 2]);
+  assert.ok(Math.abs(u.radius - Math.hypot(6, 5, 4) / 2) < 1e-9);
+  assert.ok(cloudBounds(new Float32Array([])).empty);
+  assert.ok(unionBounds([cloudBounds(new Float32Array([]))]).empty);
+  assert.deepEqual(unionBounds([a]).center, a.center);
+});
+
+const snap = (sid, name, step, kind = 'cloud') => ({ sid: String(sid), kind, name, step });
+
+test('pairPart and newestByName', () => {
+  assert.deepEqual(pairPart('obs_rubiks_cube_current'), { base: 'obs_rubiks_cube', role: 'current' });
+  assert.deepEqual(pairPart('obs_rubiks_cube_goal'), { base: 'obs_rubiks_cube', role: 'goal' });
+  for (const n of ['_current', 'goal', 'obs_currently', 'obs_goal_x', '', undefined]) assert.equal(pairPart(n), null, String(n));
+  const m = newestByName([snap(1, 'a', 2), snap(2, 'a', 4), snap(3, 'a', 3), snap(4, 'b', 1), snap(5, 'b', 1), snap(6, 'a', 9, 'frame')]);
+  assert.deepEqual([...m.keys()], ['a', 'b']);
+  assert.equal(m.get('a').sid, '2', 'the latest step');
+  assert.equal(m.get('b').sid, '5', 'same step: the later snapshot');
+});
+
+test('cloudLayout pairs <base>_current with <base>_goal; every other cloud is a single', () => {
+  const list = [
+    snap(1, 'obs_rubiks_cube_current', 2), snap(2, 'obs_rubiks_cube_goal', 2),
+    snap(3, 'scene', 3),
+    snap(4, 'obs_rubiks_cube_current', 4), snap(5, 'obs_rubiks_cube_goal', 4),
+    snap(6, 'obs_peach_current', 1), // its goal never came: a single
+    snap(7, 'sample', 1),
+    snap(8, 'camera', 5, 'frame'), // not a cloud
+  ];
+  const l = cloudLayout(list.slice().reverse()); // order does not matter (listings are newest first)
+  assert.deepEqual(l.pairs, [{ base: 'obs_rubiks_cube', current: list[3], goal: list[4], step: 4 }]);
+  assert.deepEqual(l.singles.map((s) => s.name), ['obs_peach_current', 'sample', 'scene']);
+  assert.deepEqual(l.pair, l.pairs[0], 'the pair shown: its newest halves');
+  assert.equal(l.single.name, 'scene', 'the newest single');
+  assert.equal(cloudLayout(list, { single: 'sample' }).single.sid, '7', 'the single chosen');
+  assert.equal(cloudLayout(list, { single: 'obs_rubiks_cube_current' }).single.name, 'scene', 'a pair half is no single to choose');
+
+  // the halves of a pair need not share a step (a goal published once per episode)
+  const once = cloudLayout([snap(1, 'x_goal', 0), snap(2, 'x_current', 1), snap(3, 'x_current', 2)]);
+  assert.deepEqual(once.pair, { base: 'x', current: snap(3, 'x_current', 2), goal: snap(1, 'x_goal', 0), step: 2 });
+  assert.deepEqual(once.singles, []);
+  assert.equal(once.single, null);
+
+  // several pairs: by base; shown: the chosen one, else the newest, kept while none is newer
+  const two = [snap(1, 'b_current', 3), snap(2, 'b_goal', 3), snap(3, 'a_current', 3), snap(4, 'a_goal', 3)];
+  assert.deepEqual(cloudLayout(two).pairs.map((p) => p.base), ['a', 'b']);
+  assert.equal(cloudLayout(two).pair.base, 'a', 'same step: the one published last');
+  assert.equal(cloudLayout(two, { keepPair: 'b' }).pair.base, 'b', 'the pair shown stays while no other is newer');
+  assert.equal(cloudLayout([...two, snap(5, 'a_current', 4)], { keepPair: 'b' }).pair.base, 'a', 'a newer pair takes over');
+  assert.equal(cloudLayout([...two, snap(5, 'a_current', 4)], { pair: 'b' }).pair.base, 'b', 'the chosen pair stays');
+  assert.equal(cloudLayout(two, { pair: 'gone' }).pair.base, 'a', 'a choice no longer offered: the newest');
+  assert.deepEqual(cloudLayout([]), { pairs: [], singles: [], pair: null, single: null });
 });
 
 test('Series keeps steps sorted and unique', () => {

@@ -66,10 +66,30 @@ export function cloudBounds(positions) {
       if (v > max[k]) max[k] = v;
     }
   }
-  if (!(min[0] <= max[0])) return { min: [0, 0, 0], max: [0, 0, 0], center: [0, 0, 0], radius: 0 };
+  if (!(min[0] <= max[0])) return { min: [0, 0, 0], max: [0, 0, 0], center: [0, 0, 0], radius: 0, empty: true };
+  return boxBounds(min, max);
+}
+
+function boxBounds(min, max) {
   const center = [0, 1, 2].map((k) => (min[k] + max[k]) / 2);
   const radius = Math.hypot(max[0] - min[0], max[1] - min[1], max[2] - min[2]) / 2;
   return { min, max, center, radius };
+}
+
+/** The box holding every one of the bounds (cloudBounds), empty ones left out: one framing for
+ * clouds shown side by side at one scale. */
+export function unionBounds(list) {
+  const min = [Infinity, Infinity, Infinity];
+  const max = [-Infinity, -Infinity, -Infinity];
+  for (const b of list) {
+    if (!b || b.empty) continue;
+    for (let k = 0; k < 3; k++) {
+      min[k] = Math.min(min[k], b.min[k]);
+      max[k] = Math.max(max[k], b.max[k]);
+    }
+  }
+  if (!(min[0] <= max[0])) return { min: [0, 0, 0], max: [0, 0, 0], center: [0, 0, 0], radius: 0, empty: true };
+  return boxBounds(min, max);
 }
 
 // Distinct colours for per-cloud display (Okabe-Ito, colour-blind safe), as 0-255 rgb.

@@ -9,8 +9,12 @@ import { ViewerBase } from './viewer_base.js';
 export { webglAvailable } from './viewer_base.js';
 
 export class CloudViewer extends ViewerBase {
-  /** @param {HTMLElement} container sized by CSS; the canvas fills it */
-  constructor(container) {
+  /**
+   * @param {HTMLElement} container sized by CSS; the canvas fills it
+   * @param {{autoFit?: boolean}} [opts] autoFit (default): frame the first cloud shown; false:
+   *   the owner frames it (fitBounds, copyViewFrom), as the side-by-side pair does
+   */
+  constructor(container, { autoFit = true } = {}) {
     super(container, { ariaLabel: 'point cloud view (drag to rotate, scroll to zoom)', fov: 45, near: 0.001, far: 1000 });
     this.camera.position.set(1, -1.4, 0.9);
 
@@ -20,6 +24,9 @@ export class CloudViewer extends ViewerBase {
     this.cloud = null;
     this.colorMode = 'true';
     this.fitted = false;
+    this.autoFit = autoFit;
+    /** called after every camera move (orbit controls, a new framing): (viewer) => void */
+    this.onCamera = null;
     this.resize();
   }
 
@@ -35,7 +42,7 @@ export class CloudViewer extends ViewerBase {
     this.geometry = geometry;
     this.points = new Points(geometry, this.material);
     this.scene.add(this.points);
-    if (!this.fitted) this.resetView();
+    if (!this.fitted && this.autoFit) this.resetView();
     this.render();
   }
 
@@ -57,10 +64,18 @@ export class CloudViewer extends ViewerBase {
     this.render();
   }
 
+  /** The bounds of the cloud shown (cloudBounds), null before one is. */
+  bounds() {
+    return this.cloud ? cloudBounds(this.cloud.positions) : null;
+  }
+
   /** Frame the whole cloud. */
   resetView() {
-    if (!this.cloud) return;
-    const b = cloudBounds(this.cloud.positions);
+    if (this.cloud) this.fitBounds(this.bounds());
+  }
+
+  /** Frame the box `b` ({center, radius}) from the default direction. */
+  fitBounds(b) {
     const r = b.radius > 0 ? b.radius : 1;
     const center = new Vector3(...b.center);
     const dir = new Vector3(1, -1.4, 0.9).normalize();
@@ -73,6 +88,35 @@ export class CloudViewer extends ViewerBase {
     this.controls.update();
     this.fitted = true;
     this.render();
+  }
+
+  /** Take another viewer's camera (position, target, clipping): the same view of the scene. */
+  copyViewFrom(other) {
+    this.camera.position.copy(other.camera.position);
+    this.camera.near = other.camera.near;
+    this.camera.far = other.camera.far;
+    this.camera.zoom = other.camera.zoom;
+    this.camera.updateProjectionMatrix();
+    this.controls.target.copy(other.controls.target);
+    this.controls.update();
+    this.fitted = other.fitted;
+    this.render();
+  }
+
+  onViewChanged() {
+    super.onViewChanged();
+    if (this.onCamera) this.onCamera(this);
+  }
+
+  /** The camera as text (position, target; 6 digits), kept on the container as data-camera
+   * after each frame so that people and tests can compare two views. */
+  cameraKey() {
+    return [...this.camera.position.toArray(), ...this.controls.target.toArray()].map((v) => v.toPrecision(6)).join(',');
+  }
+
+  draw() {
+    super.draw();
+    this.container.dataset.camera = this.cameraKey();
   }
 
   dispose() {
