@@ -820,3 +820,38 @@ test('a current/goal cloud pair side by side: two viewers, one camera, updated l
   t.diagnostic(`mock server: pair at steps ${s0c}/${s0g} then ${s1c}/${s1g}; ${(fc * 100).toFixed(1)}% / ${(fg * 100).toFixed(1)}% non-background; camera ${c0}`);
   assert.deepEqual(errors, []);
 });
+
+test('latent_distance and geodesic_distance in one chart, besides their own charts', { timeout: 45000 }, async (t) => {
+  if (NO_VISION) return t.skip(NO_VISION);
+  const id = await submitApi({ kind: 'policy.eval', name: 'browser eval distances', config: { steps: 40, num_points: 200 } });
+  const { page, errors, consoleErrors, responses } = await newPage(t);
+  await page.goto(`#/jobs/${id}`);
+  const group = page.locator('.chart[data-group="latent_distance+geodesic_distance"]');
+  await group.waitFor({ timeout: 15000 });
+  await page.waitForSelector('.job-state .badge.state-succeeded', { timeout: 30000 });
+  // every step of both metrics, in one uPlot with a legend entry per line and an axis each
+  await page.waitForFunction(() => document.querySelector('.chart[data-group]')?.dataset.runPoints === '40,40', null, { timeout: 5000 });
+  assert.equal(await page.locator('.chart[data-group]').count(), 1, 'one combined chart');
+  assert.equal(await group.locator('figcaption').textContent(), 'latent_distance vs geodesic_distance');
+  assert.equal(await group.locator('.uplot').count(), 1, 'one chart');
+  const legend = (await group.locator('.u-legend .u-series').allTextContents()).map((l) => l.trim());
+  for (const want of ['latent_distance', 'geodesic_distance']) assert.ok(legend.some((l) => l.startsWith(want)), `legend ${want}: ${legend.join(' | ')}`);
+  assert.equal(await group.getAttribute('data-axes'), 'latent_distance|geodesic_distance (rad)', 'a y axis each');
+  assert.equal(await group.locator('.u-axis').count(), 3, 'x and two y axes');
+  // both lines are drawn: pixels of either colour (web/src/ui/chart.js RUN_COLORS[0], [1])
+  const png = PNG.sync.read(await group.locator('.uplot canvas').first().screenshot());
+  const near = (rgb) => {
+    let n = 0;
+    for (let i = 0; i < png.data.length; i += 4) if (Math.abs(png.data[i] - rgb[0]) + Math.abs(png.data[i + 1] - rgb[1]) + Math.abs(png.data[i + 2] - rgb[2]) < 40) n++;
+    return n;
+  };
+  const [blue, orange] = [near([0x1f, 0x6f, 0xeb]), near([0xd9, 0x48, 0x0f])];
+  assert.ok(blue > 50 && orange > 50, `both lines drawn (${blue} blue, ${orange} orange pixels)`);
+  // the usual one chart per metric stays
+  const own = await page.locator('.chart[data-metric]').evaluateAll((els) => els.map((e) => `${e.dataset.metric}:${e.dataset.points}`));
+  assert.deepEqual(own, ['geodesic_distance:40', 'latent_distance:40', 'reward:40']);
+  assert.deepEqual(failed(responses), []);
+  assert.deepEqual(consoleErrors, []);
+  t.diagnostic(`mock server: combined chart ${legend.join(' | ')}; ${blue} / ${orange} line pixels; charts ${own.join(' ')}`);
+  assert.deepEqual(errors, []);
+});

@@ -6,7 +6,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { decodeCloud, cloudBounds, groupColors, GROUP_PALETTE, CloudFormatError, unionBounds } from '../../web/src/lib/cloud.js';
 import { cloudLayout, newestByName, pairPart } from '../../web/src/lib/cloud_layout.js';
-import { Series, SeriesSet, ema } from '../../web/src/lib/series.js';
+import { Series, SeriesSet, ema, metricGroups } from '../../web/src/lib/series.js';
 import {
   estimateEta, isTerminal, metricPoint, normalizeArtifacts, normalizeJob, normalizeJobList, normalizeMetrics, normalizePresets, normalizeSnapshot,
   normalizeSnapshotList, parseMetricsCsv, fetchMetrics,
@@ -142,6 +142,28 @@ test('Series keeps steps sorted and unique', () => {
   set.add('b', 1, 1);
   set.add('a', 1, 1);
   assert.deepEqual(set.names(), ['a', 'b']);
+});
+
+test('metricGroups puts latent_distance and geodesic_distance in one chart when a job has both', () => {
+  const g = metricGroups(['reward', 'geodesic_distance', 'latent_distance', 'loss']);
+  assert.deepEqual(g, [{
+    key: 'latent_distance+geodesic_distance',
+    title: 'latent_distance vs geodesic_distance',
+    members: [
+      { name: 'latent_distance', scale: 'latent', axis: 'latent_distance' },
+      { name: 'geodesic_distance', scale: 'geodesic', axis: 'geodesic_distance (rad)' },
+    ],
+  }]);
+  assert.deepEqual(metricGroups(['latent_distance', 'reward']), [], 'the latent distance alone: no group');
+  assert.deepEqual(metricGroups(['geodesic_distance']), []);
+  assert.deepEqual(metricGroups([]), []);
+  // names that differ only in the two words pair up, each with its own partner
+  const per = metricGroups(['eval/latent_distance_pear', 'eval/geodesic_distance_peach', 'eval/latent_distance_peach', 'eval/geodesic_distance_pear', 'latent_distance_x']);
+  assert.deepEqual(per.map((x) => x.members.map((m) => m.name)), [
+    ['eval/latent_distance_peach', 'eval/geodesic_distance_peach'],
+    ['eval/latent_distance_pear', 'eval/geodesic_distance_pear'],
+  ]);
+  assert.equal(metricGroups(['latent_distance', 'latent_distance', 'geodesic_distance']).length, 1, 'repeated names: one group');
 });
 
 test('ema is debiased and passes non-finite values through', () => {

@@ -83,3 +83,34 @@ export function ema(values, weight) {
   }
   return out;
 }
+
+/**
+ * Charts that draw related metrics together, besides the one chart per metric: a vision
+ * policy's `latent_distance` (|z_cur - z_goal|) with the true `geodesic_distance` (d_R, rad) of
+ * the same run, wherever both are logged. Names that differ only there pair up too
+ * (`eval/latent_distance_peach` with `eval/geodesic_distance_peach`).
+ * @param {string[]} names the job's metric names
+ * @returns {{key: string, title: string, members: {name: string, scale: string, axis: string}[]}[]}
+ *   by the latent metric's name; `scale`: the member's y scale (one axis each)
+ */
+export function metricGroups(names) {
+  const have = new Set(names);
+  const out = [];
+  for (const name of [...have].sort()) {
+    if (!name.includes(LATENT)) continue;
+    const partner = name.replace(LATENT, GEODESIC);
+    if (!have.has(partner)) continue;
+    out.push({
+      key: `${name}+${partner}`,
+      title: `${name} vs ${partner}`,
+      members: [
+        { name, scale: 'latent', axis: name },
+        { name: partner, scale: 'geodesic', axis: `${partner} (rad)` },
+      ],
+    });
+  }
+  return out;
+}
+
+const LATENT = 'latent_distance';
+const GEODESIC = 'geodesic_distance';

@@ -1,5 +1,7 @@
 // The job page's live metric charts: one chart per metric name, fed by the history (REST,
-// paged) and `metric` events, with EMA smoothing and other runs overlaid.
+// paged) and `metric` events, with EMA smoothing and other runs overlaid; above them, one chart
+// per group of related metrics (lib/series.js metricGroups: a vision policy's latent distance
+// with the geodesic distance), the job's own lines only, an axis each.
 //
 // A panel of pages/job.js: constructor(ctx) builds `el`; loadHistory() reads the job's metrics
 // (→ the event id the stream can start after); onEvent(type, data) takes the stream's events;
@@ -7,7 +9,7 @@
 
 import { ApiError, apiPath, get } from '../api.js';
 import { fetchMetrics as fetchAllMetrics, isTerminal, metricPoint, normalizeJob, normalizeJobList } from '../lib/jobs.js';
-import { SeriesSet } from '../lib/series.js';
+import { SeriesSet, metricGroups } from '../lib/series.js';
 import { MetricChart, RUN_COLORS } from './chart.js';
 import { h, setChildren } from './dom.js';
 
@@ -26,6 +28,8 @@ export class MetricsPanel {
     this.overlays = new Map();
     /** @type {Map<string, MetricChart>} */
     this.charts = new Map();
+    /** @type {Map<string, MetricChart>} by group key */
+    this.groupCharts = new Map();
     this.chartTimer = 0;
     this.choicesAt = 0;
     this.smoothing = h('input', { type: 'range', id: 'smoothing', min: '0', max: '0.99', step: '0.01', value: '0.6' });
@@ -33,13 +37,14 @@ export class MetricsPanel {
     this.overlaySel = h('select', { id: 'overlay-add' }, h('option', { value: '' }, 'Add a run…'));
     this.chips = h('ul', { className: 'chips', 'aria-label': 'overlaid runs' });
     this.grid = h('div', { className: 'chart-grid' });
+    this.groupGrid = h('div', { className: 'chart-grid chart-groups' });
     this.empty = h('p', { className: 'empty' }, 'No metrics yet.');
     this.el = h('section', { className: 'panel', 'aria-labelledby': 'metrics-h' },
       h('div', { className: 'section-head' }, h('h2', { id: 'metrics-h' }, 'Metrics'),
         h('div', { className: 'controls' },
           h('label', { htmlFor: 'smoothing' }, 'Smoothing'), this.smoothing, this.smoothingOut,
           h('label', { htmlFor: 'overlay-add' }, 'Overlay runs'), this.overlaySel)),
-      this.chips, this.empty, this.grid);
+      this.chips, this.empty, this.groupGrid, this.grid);
     this.smoothing.addEventListener('input', () => {
       this.smoothingOut.textContent = Number(this.smoothing.value).toFixed(2);
       this.schedule();
@@ -51,9 +56,10 @@ export class MetricsPanel {
       if (id) this.addOverlay(id);
     });
     this.resizeObserver = new ResizeObserver(() => {
-      for (const c of this.charts.values()) c.resize();
+      for (const c of [...this.groupCharts.values(), ...this.charts.values()]) c.resize();
     });
     this.resizeObserver.observe(this.grid);
+    this.resizeObserver.observe(this.groupGrid);
   }
 
   /** The history; returns the event id the stream can resume after (null: from the start). */
@@ -106,6 +112,18 @@ export class MetricsPanel {
         if (os) runs.push({ label: o.job.name ? `${id} ${o.job.name}` : `job ${id}`, steps: os.steps, values: os.values, own: false, color: o.color });
       }
       c.update(runs, w);
+    }
+    for (const g of metricGroups(names)) {
+      let c = this.groupCharts.get(g.key);
+      if (!c) {
+        c = new MetricChart(g.key, { caption: g.title, group: true });
+        this.groupCharts.set(g.key, c);
+        this.groupGrid.append(c.el); // groups come in name order and only ever grow
+      }
+      c.update(g.members.map((m, i) => {
+        const s = this.own.get(m.name);
+        return { label: m.name, steps: s.steps, values: s.values, own: true, color: RUN_COLORS[i], scale: m.scale, axis: m.axis };
+      }), w);
     }
   }
 
@@ -166,7 +184,8 @@ export class MetricsPanel {
 
   destroy() {
     this.resizeObserver.disconnect();
-    for (const c of this.charts.values()) c.destroy();
+    for (const c of [...this.groupCharts.values(), ...this.charts.values()]) c.destroy();
     this.charts.clear();
+    this.groupCharts.clear();
   }
 }
