@@ -690,13 +690,23 @@ test('every diagnostic view: axis-delta cosine charts, t-SNE scatter, symmetry t
 // What the engine's policy.eval and sim.rollout of a vision policy are to publish: per step the
 // clouds `obs_<object>_current` and `obs_<object>_goal`, the metrics `latent_distance` and
 // `geodesic_distance`; frames only when rendering. The real server's policy.eval does not yet,
-// so these run against the mock only.
-const NO_VISION = REAL ? 'the real server\'s policy.eval publishes no current/goal clouds yet (mock only)' : '';
+// so with REORIENT_BINARY these run against a mock started beside the real server.
+let visionMock = null;
+after(async () => {
+  if (visionMock) await visionMock.close();
+});
+
+/** The server of the vision tests (the mock) and a fetch of its API. */
+async function visionServer() {
+  const srv = REAL ? (visionMock ??= await startMockServer({ webDir: DIST, speed: 2 })) : server;
+  const api = (pathname, opts = {}) => (REAL ? fetch(new URL(pathname, srv.url), { ...opts, signal: AbortSignal.timeout(5000) }) : apiFetch(pathname, opts));
+  return { url: srv.url, api };
+}
 
 /** Submits `spec` over the API without waiting for it; → its id. */
-async function submitApi(spec) {
+async function submitApi(api, spec) {
   const headers = { 'Content-Type': 'application/json', 'Idempotency-Key': `browser-${Date.now()}-${Math.random()}` };
-  const r = await apiFetch('/api/jobs', { method: 'POST', headers, body: JSON.stringify(spec) });
+  const r = await api('/api/jobs', { method: 'POST', headers, body: JSON.stringify(spec) });
   assert.ok(r.ok, `${spec.kind} submitted: ${r.status} ${await r.clone().text()}`);
   return String((await r.json()).id);
 }
@@ -704,15 +714,15 @@ async function submitApi(spec) {
 const failed = (responses) => responses.filter((r) => r.status >= 400).map((r) => `${r.status} ${new URL(r.url).pathname}${new URL(r.url).search}`);
 
 test('a live job with clouds and no frames asks for no frame: no 404, no console error', { timeout: 45000 }, async (t) => {
-  if (NO_VISION) return t.skip(NO_VISION);
-  const id = await submitApi({ kind: 'policy.eval', name: 'browser eval without frames', config: { steps: 48, num_points: 400 } });
-  const { page, errors, consoleErrors, responses } = await newPage(t);
+  const vision = await visionServer();
+  const id = await submitApi(vision.api, { kind: 'policy.eval', name: 'browser eval without frames', config: { steps: 48, num_points: 400 } });
+  const { page, errors, consoleErrors, responses } = await newPage(t, vision.url);
   await page.goto(`#/jobs/${id}`);
   await page.waitForSelector('#cloud-view[data-points]', { timeout: 15000 });
   await page.waitForSelector('.job-state .badge.state-succeeded', { timeout: 30000 });
   await page.waitForFunction(() => (document.getElementById('job-log')?.textContent ?? '').includes('done'), null, { timeout: 10000 });
   await page.waitForTimeout(500); // the end's reads (artifacts, log, frame refresh) settle
-  const snaps = await (await apiFetch(`/api/jobs/${id}/snapshots?limit=1000`)).json();
+  const snaps = await (await vision.api(`/api/jobs/${id}/snapshots?limit=1000`)).json();
   assert.ok(snaps.snapshots.some((s) => s.kind === 'cloud'), 'the job published clouds');
   assert.ok(!snaps.snapshots.some((s) => s.kind === 'frame'), 'and no frame');
   const frameRequests = responses.filter((r) => new URL(r.url).pathname.includes('/frames/'));
@@ -721,15 +731,15 @@ test('a live job with clouds and no frames asks for no frame: no 404, no console
   assert.deepEqual(consoleErrors, [], 'nothing is logged as an error');
   assert.ok(await page.locator('#frame-image').isHidden(), 'no frame is shown');
   assert.ok(await page.locator('section[aria-labelledby="frame-h"]').isHidden(), 'the frame panel stays hidden');
-  t.diagnostic(`mock server: ${responses.length} responses, ${snaps.snapshots.length} cloud snapshots, no frame request`);
+  t.diagnostic(`mock server${REAL ? ' beside the real one' : ''}: ${responses.length} responses, ${snaps.snapshots.length} cloud snapshots, no frame request`);
   assert.deepEqual(errors, []);
 });
 
 test('a frame is asked for once a snapshot announces it, by that snapshot\'s name', { timeout: 45000 }, async (t) => {
-  if (NO_VISION) return t.skip(NO_VISION);
+  const vision = await visionServer();
   // the first frame at step 20 (2.5 s at the tests' speed): the page is open before it
-  const id = await submitApi({ kind: 'policy.eval', name: 'browser eval with frames', config: { steps: 40, num_points: 300, frames_from_step: 20 } });
-  const { page, errors, consoleErrors, responses } = await newPage(t);
+  const id = await submitApi(vision.api, { kind: 'policy.eval', name: 'browser eval with frames', config: { steps: 40, num_points: 300, frames_from_step: 20 } });
+  const { page, errors, consoleErrors, responses } = await newPage(t, vision.url);
   await page.goto(`#/jobs/${id}`);
   await page.waitForSelector('#cloud-view[data-points]', { timeout: 15000 });
   await page.waitForFunction(() => document.getElementById('frame-image')?.naturalWidth > 0, null, { timeout: 20000 });
@@ -737,7 +747,7 @@ test('a frame is asked for once a snapshot announces it, by that snapshot\'s nam
   await page.waitForSelector('.job-state .badge.state-succeeded', { timeout: 20000 });
   await page.waitForTimeout(500);
   // after the end the newest frame is shown (the frame of step 40)
-  const snaps = await (await apiFetch(`/api/jobs/${id}/snapshots?kind=frame&limit=1`)).json();
+  const snaps = await (await vision.api(`/api/jobs/${id}/snapshots?kind=frame&limit=1`)).json();
   const newest = snaps.snapshots[0];
   assert.equal(newest.step, 40);
   await page.waitForFunction((sid) => document.getElementById('frame-image')?.dataset.sid === sid, String(newest.sid), { timeout: 5000 });
@@ -748,14 +758,14 @@ test('a frame is asked for once a snapshot announces it, by that snapshot\'s nam
   // the mock answers 404 to frames/latest until the first frame: none means none was asked early
   assert.deepEqual(failed(responses), [], 'no request fails');
   assert.deepEqual(consoleErrors, [], 'nothing is logged as an error');
-  t.diagnostic(`mock server: ${frameRequests.length} frame requests, newest frame sid ${newest.sid}`);
+  t.diagnostic(`mock server${REAL ? ' beside the real one' : ''}: ${frameRequests.length} frame requests, newest frame sid ${newest.sid}`);
   assert.deepEqual(errors, []);
 });
 
 test('a current/goal cloud pair side by side: two viewers, one camera, updated live; other clouds as before', { timeout: 60000 }, async (t) => {
-  if (NO_VISION) return t.skip(NO_VISION);
-  const id = await submitApi({ kind: 'policy.eval', name: 'browser eval pair', config: { object: 'rubiks_cube', steps: 2000, num_points: 1500 } });
-  const { page, errors, consoleErrors, responses } = await newPage(t);
+  const vision = await visionServer();
+  const id = await submitApi(vision.api, { kind: 'policy.eval', name: 'browser eval pair', config: { object: 'rubiks_cube', steps: 2000, num_points: 1500 } });
+  const { page, errors, consoleErrors, responses } = await newPage(t, vision.url);
   await page.goto(`#/jobs/${id}`);
   const pair = page.locator('#cloud-pair[data-base="obs_rubiks_cube"]');
   await pair.waitFor({ timeout: 15000 });
@@ -817,14 +827,14 @@ test('a current/goal cloud pair side by side: two viewers, one camera, updated l
   await page.waitForSelector('.job-state .badge.state-cancelled', { timeout: 10000 });
   assert.deepEqual(failed(responses), [], 'no request fails');
   assert.deepEqual(consoleErrors, [], 'nothing is logged as an error');
-  t.diagnostic(`mock server: pair at steps ${s0c}/${s0g} then ${s1c}/${s1g}; ${(fc * 100).toFixed(1)}% / ${(fg * 100).toFixed(1)}% non-background; camera ${c0}`);
+  t.diagnostic(`mock server${REAL ? ' beside the real one' : ''}: pair at steps ${s0c}/${s0g} then ${s1c}/${s1g}; ${(fc * 100).toFixed(1)}% / ${(fg * 100).toFixed(1)}% non-background; camera ${c0}`);
   assert.deepEqual(errors, []);
 });
 
 test('latent_distance and geodesic_distance in one chart, besides their own charts', { timeout: 45000 }, async (t) => {
-  if (NO_VISION) return t.skip(NO_VISION);
-  const id = await submitApi({ kind: 'policy.eval', name: 'browser eval distances', config: { steps: 40, num_points: 200 } });
-  const { page, errors, consoleErrors, responses } = await newPage(t);
+  const vision = await visionServer();
+  const id = await submitApi(vision.api, { kind: 'policy.eval', name: 'browser eval distances', config: { steps: 40, num_points: 200 } });
+  const { page, errors, consoleErrors, responses } = await newPage(t, vision.url);
   await page.goto(`#/jobs/${id}`);
   const group = page.locator('.chart[data-group="latent_distance+geodesic_distance"]');
   await group.waitFor({ timeout: 15000 });
@@ -852,6 +862,6 @@ test('latent_distance and geodesic_distance in one chart, besides their own char
   assert.deepEqual(own, ['geodesic_distance:40', 'latent_distance:40', 'reward:40']);
   assert.deepEqual(failed(responses), []);
   assert.deepEqual(consoleErrors, []);
-  t.diagnostic(`mock server: combined chart ${legend.join(' | ')}; ${blue} / ${orange} line pixels; charts ${own.join(' ')}`);
+  t.diagnostic(`mock server${REAL ? ' beside the real one' : ''}: combined chart ${legend.join(' | ')}; ${blue} / ${orange} line pixels; charts ${own.join(' ')}`);
   assert.deepEqual(errors, []);
 });
