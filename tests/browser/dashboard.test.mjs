@@ -685,3 +685,183 @@ test('every diagnostic view: axis-delta cosine charts, t-SNE scatter, symmetry t
   t.diagnostic(`${REAL ? 'real' : 'mock'} server: ${charts.join(' ')}; t-SNE ${n} points; symmetry ${rows} pairs with a render`);
   assert.deepEqual(errors, []);
 });
+
+// ---- a vision policy's evaluation (the mock's policy.eval) --------------------------------------
+// What the engine's policy.eval and sim.rollout of a vision policy are to publish: per step the
+// clouds `obs_<object>_current` and `obs_<object>_goal`, the metrics `latent_distance` and
+// `geodesic_distance`; frames only when rendering. The real server's policy.eval does not yet,
+// so with REORIENT_BINARY these run against a mock started beside the real server.
+let visionMock = null;
+after(async () => {
+  if (visionMock) await visionMock.close();
+});
+
+/** The server of the vision tests (the mock) and a fetch of its API. */
+async function visionServer() {
+  const srv = REAL ? (visionMock ??= await startMockServer({ webDir: DIST, speed: 2 })) : server;
+  const api = (pathname, opts = {}) => (REAL ? fetch(new URL(pathname, srv.url), { ...opts, signal: AbortSignal.timeout(5000) }) : apiFetch(pathname, opts));
+  return { url: srv.url, api };
+}
+
+/** Submits `spec` over the API without waiting for it; → its id. */
+async function submitApi(api, spec) {
+  const headers = { 'Content-Type': 'application/json', 'Idempotency-Key': `browser-${Date.now()}-${Math.random()}` };
+  const r = await api('/api/jobs', { method: 'POST', headers, body: JSON.stringify(spec) });
+  assert.ok(r.ok, `${spec.kind} submitted: ${r.status} ${await r.clone().text()}`);
+  return String((await r.json()).id);
+}
+
+const failed = (responses) => responses.filter((r) => r.status >= 400).map((r) => `${r.status} ${new URL(r.url).pathname}${new URL(r.url).search}`);
+
+test('a live job with clouds and no frames asks for no frame: no 404, no console error', { timeout: 45000 }, async (t) => {
+  const vision = await visionServer();
+  const id = await submitApi(vision.api, { kind: 'policy.eval', name: 'browser eval without frames', config: { steps: 48, num_points: 400 } });
+  const { page, errors, consoleErrors, responses } = await newPage(t, vision.url);
+  await page.goto(`#/jobs/${id}`);
+  await page.waitForSelector('#cloud-view[data-points]', { timeout: 15000 });
+  await page.waitForSelector('.job-state .badge.state-succeeded', { timeout: 30000 });
+  await page.waitForFunction(() => (document.getElementById('job-log')?.textContent ?? '').includes('done'), null, { timeout: 10000 });
+  await page.waitForTimeout(500); // the end's reads (artifacts, log, frame refresh) settle
+  const snaps = await (await vision.api(`/api/jobs/${id}/snapshots?limit=1000`)).json();
+  assert.ok(snaps.snapshots.some((s) => s.kind === 'cloud'), 'the job published clouds');
+  assert.ok(!snaps.snapshots.some((s) => s.kind === 'frame'), 'and no frame');
+  const frameRequests = responses.filter((r) => new URL(r.url).pathname.includes('/frames/'));
+  assert.deepEqual(frameRequests, [], 'no frame is asked for');
+  assert.deepEqual(failed(responses), [], 'no request fails');
+  assert.deepEqual(consoleErrors, [], 'nothing is logged as an error');
+  assert.ok(await page.locator('#frame-image').isHidden(), 'no frame is shown');
+  assert.ok(await page.locator('section[aria-labelledby="frame-h"]').isHidden(), 'the frame panel stays hidden');
+  t.diagnostic(`mock server${REAL ? ' beside the real one' : ''}: ${responses.length} responses, ${snaps.snapshots.length} cloud snapshots, no frame request`);
+  assert.deepEqual(errors, []);
+});
+
+test('a frame is asked for once a snapshot announces it, by that snapshot\'s name', { timeout: 45000 }, async (t) => {
+  const vision = await visionServer();
+  // the first frame at step 20 (2.5 s at the tests' speed): the page is open before it
+  const id = await submitApi(vision.api, { kind: 'policy.eval', name: 'browser eval with frames', config: { steps: 40, num_points: 300, frames_from_step: 20 } });
+  const { page, errors, consoleErrors, responses } = await newPage(t, vision.url);
+  await page.goto(`#/jobs/${id}`);
+  await page.waitForSelector('#cloud-view[data-points]', { timeout: 15000 });
+  await page.waitForFunction(() => document.getElementById('frame-image')?.naturalWidth > 0, null, { timeout: 20000 });
+  assert.ok(await page.locator('section[aria-labelledby="frame-h"]').isVisible(), 'the frame panel is shown');
+  await page.waitForSelector('.job-state .badge.state-succeeded', { timeout: 20000 });
+  await page.waitForTimeout(500);
+  // after the end the newest frame is shown (the frame of step 40)
+  const snaps = await (await vision.api(`/api/jobs/${id}/snapshots?kind=frame&limit=1`)).json();
+  const newest = snaps.snapshots[0];
+  assert.equal(newest.step, 40);
+  await page.waitForFunction((sid) => document.getElementById('frame-image')?.dataset.sid === sid, String(newest.sid), { timeout: 5000 });
+  assert.match(await page.locator('section[aria-labelledby="frame-h"] .caption').textContent(), /eval_camera · step 40/);
+  const frameRequests = responses.filter((r) => new URL(r.url).pathname.endsWith('/frames/latest'));
+  assert.ok(frameRequests.length >= 1, 'the frame was fetched');
+  for (const r of frameRequests) assert.equal(new URL(r.url).searchParams.get('name'), 'eval_camera', `asked by name: ${r.url}`);
+  // the mock answers 404 to frames/latest until the first frame: none means none was asked early
+  assert.deepEqual(failed(responses), [], 'no request fails');
+  assert.deepEqual(consoleErrors, [], 'nothing is logged as an error');
+  t.diagnostic(`mock server${REAL ? ' beside the real one' : ''}: ${frameRequests.length} frame requests, newest frame sid ${newest.sid}`);
+  assert.deepEqual(errors, []);
+});
+
+test('a current/goal cloud pair side by side: two viewers, one camera, updated live; other clouds as before', { timeout: 60000 }, async (t) => {
+  const vision = await visionServer();
+  const id = await submitApi(vision.api, { kind: 'policy.eval', name: 'browser eval pair', config: { object: 'rubiks_cube', steps: 2000, num_points: 1500 } });
+  const { page, errors, consoleErrors, responses } = await newPage(t, vision.url);
+  await page.goto(`#/jobs/${id}`);
+  const pair = page.locator('#cloud-pair[data-base="obs_rubiks_cube"]');
+  await pair.waitFor({ timeout: 15000 });
+  const cur = page.locator('#cloud-view-current');
+  const goal = page.locator('#cloud-view-goal');
+  await page.waitForSelector('#cloud-view-current[data-points] canvas', { timeout: 10000 });
+  await page.waitForSelector('#cloud-view-goal[data-points] canvas', { timeout: 10000 });
+  assert.equal(await cur.getAttribute('data-name'), 'obs_rubiks_cube_current');
+  assert.equal(await goal.getAttribute('data-name'), 'obs_rubiks_cube_goal');
+  assert.deepEqual(await pair.locator('figcaption.cloud-role').allTextContents(), ['current', 'goal'], 'labelled current and goal');
+  assert.equal(await pair.locator('.cloud-pair-title').textContent(), 'obs_rubiks_cube');
+
+  // side by side, the same size
+  const [bc, bg] = [await cur.boundingBox(), await goal.boundingBox()];
+  assert.ok(Math.abs(bc.y - bg.y) < 1 && bc.x + bc.width <= bg.x, `side by side: ${JSON.stringify([bc, bg])}`);
+  assert.ok(Math.abs(bc.width - bg.width) < 2 && Math.abs(bc.height - bg.height) < 2, 'of one size');
+  await page.waitForTimeout(300); // a frame after the last cloud
+  const fc = await nonBackgroundFraction(cur.locator('canvas'));
+  const fg = await nonBackgroundFraction(goal.locator('canvas'));
+  assert.ok(fc > 0.01 && fg > 0.01, `both viewers draw their cloud (${(fc * 100).toFixed(1)}% / ${(fg * 100).toFixed(1)}% of pixels)`);
+  const camera = async () => [await cur.getAttribute('data-camera'), await goal.getAttribute('data-camera')];
+  const [c0, g0] = await camera();
+  assert.ok(c0 && c0 === g0, `one camera for both: ${c0} / ${g0}`);
+
+  // live: both halves move on to later steps
+  const steps = async () => [Number(await cur.getAttribute('data-step')), Number(await goal.getAttribute('data-step'))];
+  const [s0c, s0g] = await steps();
+  await page.waitForFunction(([a, b]) => Number(document.getElementById('cloud-view-current').dataset.step) > a
+    && Number(document.getElementById('cloud-view-goal').dataset.step) > b, [s0c, s0g], { timeout: 10000 });
+  const [s1c, s1g] = await steps();
+
+  // dragging one view turns both
+  const goalBefore = await goal.locator('canvas').screenshot();
+  await page.mouse.move(bc.x + bc.width / 2, bc.y + bc.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(bc.x + bc.width / 2 + 110, bc.y + bc.height / 2 + 25, { steps: 4 });
+  await page.mouse.up();
+  await page.waitForFunction((before) => {
+    const c = document.getElementById('cloud-view-current').dataset.camera;
+    return c !== before && c === document.getElementById('cloud-view-goal').dataset.camera;
+  }, c0, { timeout: 5000 });
+  await page.waitForTimeout(200);
+  assert.ok(!goalBefore.equals(await goal.locator('canvas').screenshot()), 'the goal view turned with the current one');
+  await page.click('.cloud-panel button:has-text("Reset view")');
+  await page.waitForFunction(() => {
+    const c = document.getElementById('cloud-view-current').dataset.camera;
+    return c === document.getElementById('cloud-view-goal').dataset.camera;
+  }, null, { timeout: 5000 });
+
+  // the job's other cloud keeps its own viewer and selector, without the pair's halves
+  await page.waitForSelector('#cloud-view[data-name="scene"][data-points] canvas', { timeout: 10000 });
+  const names = await page.locator('#cloud-name option').evaluateAll((os) => os.map((o) => o.value));
+  assert.deepEqual(names, ['', 'scene']);
+  await page.waitForTimeout(300);
+  const fs1 = await nonBackgroundFraction(page.locator('#cloud-view canvas'));
+  assert.ok(fs1 > 0.005, `the single viewer draws the scene (${(fs1 * 100).toFixed(1)}%)`);
+
+  await page.click('#job-cancel');
+  await page.waitForSelector('.job-state .badge.state-cancelled', { timeout: 10000 });
+  assert.deepEqual(failed(responses), [], 'no request fails');
+  assert.deepEqual(consoleErrors, [], 'nothing is logged as an error');
+  t.diagnostic(`mock server${REAL ? ' beside the real one' : ''}: pair at steps ${s0c}/${s0g} then ${s1c}/${s1g}; ${(fc * 100).toFixed(1)}% / ${(fg * 100).toFixed(1)}% non-background; camera ${c0}`);
+  assert.deepEqual(errors, []);
+});
+
+test('latent_distance and geodesic_distance in one chart, besides their own charts', { timeout: 45000 }, async (t) => {
+  const vision = await visionServer();
+  const id = await submitApi(vision.api, { kind: 'policy.eval', name: 'browser eval distances', config: { steps: 40, num_points: 200 } });
+  const { page, errors, consoleErrors, responses } = await newPage(t, vision.url);
+  await page.goto(`#/jobs/${id}`);
+  const group = page.locator('.chart[data-group="latent_distance+geodesic_distance"]');
+  await group.waitFor({ timeout: 15000 });
+  await page.waitForSelector('.job-state .badge.state-succeeded', { timeout: 30000 });
+  // every step of both metrics, in one uPlot with a legend entry per line and an axis each
+  await page.waitForFunction(() => document.querySelector('.chart[data-group]')?.dataset.runPoints === '40,40', null, { timeout: 5000 });
+  assert.equal(await page.locator('.chart[data-group]').count(), 1, 'one combined chart');
+  assert.equal(await group.locator('figcaption').textContent(), 'latent_distance vs geodesic_distance');
+  assert.equal(await group.locator('.uplot').count(), 1, 'one chart');
+  const legend = (await group.locator('.u-legend .u-series').allTextContents()).map((l) => l.trim());
+  for (const want of ['latent_distance', 'geodesic_distance']) assert.ok(legend.some((l) => l.startsWith(want)), `legend ${want}: ${legend.join(' | ')}`);
+  assert.equal(await group.getAttribute('data-axes'), 'latent_distance|geodesic_distance (rad)', 'a y axis each');
+  assert.equal(await group.locator('.u-axis').count(), 3, 'x and two y axes');
+  // both lines are drawn: pixels of either colour (web/src/ui/chart.js RUN_COLORS[0], [1])
+  const png = PNG.sync.read(await group.locator('.uplot canvas').first().screenshot());
+  const near = (rgb) => {
+    let n = 0;
+    for (let i = 0; i < png.data.length; i += 4) if (Math.abs(png.data[i] - rgb[0]) + Math.abs(png.data[i + 1] - rgb[1]) + Math.abs(png.data[i + 2] - rgb[2]) < 40) n++;
+    return n;
+  };
+  const [blue, orange] = [near([0x1f, 0x6f, 0xeb]), near([0xd9, 0x48, 0x0f])];
+  assert.ok(blue > 50 && orange > 50, `both lines drawn (${blue} blue, ${orange} orange pixels)`);
+  // the usual one chart per metric stays
+  const own = await page.locator('.chart[data-metric]').evaluateAll((els) => els.map((e) => `${e.dataset.metric}:${e.dataset.points}`));
+  assert.deepEqual(own, ['geodesic_distance:40', 'latent_distance:40', 'reward:40']);
+  assert.deepEqual(failed(responses), []);
+  assert.deepEqual(consoleErrors, []);
+  t.diagnostic(`mock server${REAL ? ' beside the real one' : ''}: combined chart ${legend.join(' | ')}; ${blue} / ${orange} line pixels; charts ${own.join(' ')}`);
+  assert.deepEqual(errors, []);
+});
