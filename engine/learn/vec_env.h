@@ -28,6 +28,18 @@ struct VecEnvSpec {
   std::string critic_layout;
 };
 
+/// What the point-cloud policies see (vision envs, engine/scene/vision_observer.h; undefined
+/// tensors for the others). N rows per cloud, world (rig) frame.
+struct CloudObs {
+  torch::Tensor current;           ///< (E, N, 6) xyz rgb; padding rows repeat visible points
+  torch::Tensor current_mask;      ///< (E, N) uint8, 1 = a sensed point
+  torch::Tensor current_centroid;  ///< (E, 3) of the valid rows, before normalisation
+  torch::Tensor goal;              ///< (E, N, 6) sampled from the canonical mesh at the goal
+  torch::Tensor goal_centroid;     ///< (E, 3)
+  torch::Tensor goal_version;      ///< (E) int64: changes exactly when env e's goal cloud does
+  bool defined() const { return current.defined(); }
+};
+
 struct VecStep {
   torch::Tensor actor_obs;   ///< (E, actor_dim)
   torch::Tensor critic_obs;  ///< (E, critic_dim)
@@ -37,6 +49,7 @@ struct VecStep {
   /// Episodes that ended in this step, one per ended episode, in ascending env order (the
   /// order of the done flags).
   std::vector<FinishedEpisode> finished;
+  CloudObs clouds;  ///< vision envs only
 };
 
 class VecEnv {

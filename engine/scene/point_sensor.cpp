@@ -1,0 +1,176 @@
+#include "engine/scene/point_sensor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace reorient {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+/// Pixel rectangle [x0, x1] x [y0, y1] (inclusive) that a sphere can cover; empty when x0 > x1.
+struct Rect {
+  int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
+  bool empty() const { return x0 > x1 || y0 > y1; }
+  bool overlaps(const Rect& o) const {
+    return !empty() && !o.empty() && x0 <= o.x1 && o.x0 <= x1 && y0 <= o.y1 && o.y0 <= y1;
+  }
+};
+
+/// A conservative bound of the sphere (camera frame centre c, radius r) in the image: x/z and
+/// y/z of a point of the sphere's bounding box are extreme at its corners. A sphere reaching
+/// the near plane covers the whole image (as far as this bound knows).
+Rect sphere_rect(const Eigen::Vector3f& c, float r, const render::Camera& cam) {
+  const render::Intrinsics& k = cam.intrinsics;
+  Rect out;
+  if (c.z() + r <= cam.near_m) return out;  // behind the camera
+  if (c.z() - r <= cam.near_m) return {0, 0, k.width - 1, k.height - 1};
+  const float z0 = c.z() - r, z1 = c.z() + r;
+  const float ux0 = std::min((c.x() - r) / z0, (c.x() - r) / z1);
+  const float ux1 = std::max((c.x() + r) / z0, (c.x() + r) / z1);
+  const float vy0 = std::min((c.y() - r) / z0, (c.y() - r) / z1);
+  const float vy1 = std::max((c.y() + r) / z0, (c.y() + r) / z1);
+  out.x0 = std::max(0, static_cast<int>(std::floor(k.fx * ux0 + k.cx)));
+  out.x1 = std::min(k.width - 1, static_cast<int>(std::floor(k.fx * ux1 + k.cx)));
+  out.y0 = std::max(0, static_cast<int>(std::floor(k.fy * vy0 + k.cy)));
+  out.y1 = std::min(k.height - 1, static_cast<int>(std::floor(k.fy * vy1 + k.cy)));
+  return out;
+}
+
+/// Projects the samples of the faces of `s` that face the camera, posed by `m` (samples frame
+/// -> camera, times `scale`), into the rectangle's depth buffer, keeping the nearest per pixel
+/// (and its index when `index` is non-null).
+void splat(const SurfaceSamples& s, const Eigen::Isometry3f& m, float scale,
+           const render::Camera& cam, const Rect& rect, float* depth, int* index) {
+  const Eigen::Matrix3f Rs = m.linear() * scale;
+  const Eigen::Vector3f t = m.translation();
+  // The camera centre in the samples' frame: a face is seen from its front when the camera lies
+  // on the side its normal points to.
+  const Eigen::Vector3f eye = m.linear().transpose() * (-t) / scale;
+  const render::Intrinsics& k = cam.intrinsics;
+  const int rw = rect.x1 - rect.x0 + 1;
+  const float near = cam.near_m;
+  const float x0 = static_cast<float>(rect.x0), y0 = static_cast<float>(rect.y0);
+  const float x1 = static_cast<float>(rect.x1 + 1), y1 = static_cast<float>(rect.y1 + 1);
+  for (std::size_t f = 0; f < s.faces(); ++f) {
+    if (s.normal[f].dot(eye - s.anchor[f]) <= 0.f) continue;  // a back face
+    for (std::uint32_t i = s.begin[f]; i < s.begin[f + 1]; ++i) {
+      const Eigen::Vector3f p = Rs * s.position[i] + t;
+      if (p.z() <= near) continue;
+      const float iz = 1.f / p.z();
+      const float uf = k.fx * p.x() * iz + k.cx, vf = k.fy * p.y() * iz + k.cy;
+      if (!(uf >= x0 && uf < x1 && vf >= y0 && vf < y1)) continue;
+      const int px = (static_cast<int>(vf) - rect.y0) * rw + (static_cast<int>(uf) - rect.x0);
+      if (p.z() < depth[px]) {
+        depth[px] = p.z();
+        if (index) index[px] = static_cast<int>(i);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+SurfaceSamples sample_oriented_surface(const Mesh& mesh, double spacing_m, Rng& rng) {
+  if (!(spacing_m > 0)) throw std::invalid_argument("sample_oriented_surface: spacing must be > 0");
+  const double per_m2 = 1.0 / (spacing_m * spacing_m);
+  SurfaceSamples s;
+  double carry = 0;  // running expected count minus samples drawn
+  double total = 0;
+  s.begin.push_back(0);
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+    const auto& F = mesh.faces[f];
+    const Eigen::Vector3f& a = mesh.vertices[F[0]];
+    const Eigen::Vector3f e1 = mesh.vertices[F[1]] - a, e2 = mesh.vertices[F[2]] - a;
+    const Eigen::Vector3f nrm = e1.cross(e2);
+    const double area = 0.5 * nrm.norm();
+    if (!(area > 0)) continue;
+    total += area;
+    carry += area * per_m2;
+    const long n = static_cast<long>(std::floor(carry));
+    carry -= static_cast<double>(n);
+    for (long i = 0; i < n; ++i) {
+      float b1 = static_cast<float>(rng.uniform()), b2 = static_cast<float>(rng.uniform());
+      if (b1 + b2 > 1.f) {
+        b1 = 1.f - b1;
+        b2 = 1.f - b2;
+      }
+      s.position.push_back(a + b1 * e1 + b2 * e2);
+      s.color.push_back(color_at(mesh, f, b1, b2));
+    }
+    s.normal.push_back(nrm.normalized());
+    s.anchor.push_back(a);
+    s.begin.push_back(static_cast<std::uint32_t>(s.position.size()));
+  }
+  if (!(total > 0)) throw std::invalid_argument("sample_oriented_surface: the mesh has no area");
+  const Eigen::AlignedBox3f box = bounding_box(mesh);
+  s.centre = box.center();
+  for (const Eigen::Vector3f& v : mesh.vertices)
+    s.radius = std::max(s.radius, (v - s.centre).norm());
+  return s;
+}
+
+PointSensor::PointSensor(const std::vector<render::Camera>& cameras, const Mesh& object,
+                         const std::vector<Mesh>& links, double spacing_m, std::uint64_t seed)
+    : cameras_(cameras) {
+  if (cameras.empty()) throw std::invalid_argument("PointSensor: no cameras");
+  for (const auto& c : cameras) {
+    if (c.intrinsics.width != cameras[0].intrinsics.width ||
+        c.intrinsics.height != cameras[0].intrinsics.height)
+      throw std::invalid_argument("PointSensor: the cameras differ in resolution");
+    camera_from_world_.push_back(c.world_from_camera.inverse());
+  }
+  Rng rng(seed);
+  object_ = sample_oriented_surface(object, spacing_m, rng);
+  for (const Mesh& m : links) links_.push_back(sample_oriented_surface(m, spacing_m, rng));
+}
+
+std::size_t PointSensor::hand_samples() const {
+  std::size_t n = 0;
+  for (const auto& l : links_) n += l.size();
+  return n;
+}
+
+void PointSensor::sense(const Eigen::Isometry3f& object_pose, float scale,
+                        const std::vector<Eigen::Isometry3f>& links, Workspace* ws,
+                        PointCloud* out) const {
+  if (links.size() != links_.size())
+    throw std::invalid_argument("PointSensor::sense: " + std::to_string(links.size()) +
+                                " link poses for " + std::to_string(links_.size()) + " links");
+  for (std::size_t c = 0; c < cameras_.size(); ++c) {
+    const render::Camera& cam = cameras_[c];
+    // 1. Where the object can appear: its bounding sphere's rectangle, and its far depth.
+    const Eigen::Isometry3f m = camera_from_world_[c] * object_pose;
+    const Eigen::Vector3f oc = m * (scale * object_.centre);
+    const float orad = scale * object_.radius;
+    const Rect rect = sphere_rect(oc, orad, cam);
+    if (rect.empty()) continue;
+    const int rw = rect.x1 - rect.x0 + 1, rh = rect.y1 - rect.y0 + 1;
+    const std::size_t npx = static_cast<std::size_t>(rw) * rh;
+    ws->object_depth.assign(npx, kInf);
+    ws->hand_depth.assign(npx, kInf);
+    ws->object_index.assign(npx, -1);
+    // 2. The nearest front-facing object sample per pixel.
+    splat(object_, m, scale, cam, rect, ws->object_depth.data(), ws->object_index.data());
+    // 3. The nearest hand sample per pixel, for the links that can hide part of the object.
+    const float far = oc.z() + orad;
+    for (std::size_t l = 0; l < links_.size(); ++l) {
+      const SurfaceSamples& s = links_[l];
+      const Eigen::Isometry3f ml = camera_from_world_[c] * links[l];
+      const Eigen::Vector3f lc = ml * s.centre;
+      if (lc.z() - s.radius > far) continue;  // entirely behind the object
+      if (!sphere_rect(lc, s.radius, cam).overlaps(rect)) continue;
+      splat(s, ml, 1.f, cam, rect, ws->hand_depth.data(), nullptr);
+    }
+    // 4. Object samples nearer than the hand, as world points.
+    for (std::size_t px = 0; px < npx; ++px) {
+      const int i = ws->object_index[px];
+      if (i < 0 || !(ws->object_depth[px] < ws->hand_depth[px])) continue;
+      out->push_back(object_pose * (scale * object_.position[i]), object_.color[i]);
+    }
+  }
+}
+
+}  // namespace reorient

@@ -1,0 +1,206 @@
+#include "engine/scene/vision_observer.h"
+
+#include <ATen/Parallel.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <numeric>
+
+#include "engine/assets/objects.h"
+#include "engine/assets/shadow_hand.h"
+#include "engine/learn/checkpoint.h"
+#include "engine/render/egl_context.h"
+#include "engine/scene/point_sensor.h"
+#include "engine/sim/env_pool.h"
+
+namespace reorient {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// In-hand states: a pool of `envs` envs (uniformly random object orientations) after `steps`
+/// policy steps of random actions. Envs that dropped the object are reset by the pool, so every
+/// state has the object on or over the palm.
+std::unique_ptr<EnvPool> in_hand_pool(int envs, int steps, std::uint64_t seed) {
+  EnvPoolConfig c;
+  c.num_envs = envs;
+  c.actor_layout = ActorLayout::kProprio;
+  c.task.object_reset_rotation = ResetRotation::kUniform;
+  c.seed = static_cast<std::int64_t>(seed);
+  auto pool = std::make_unique<EnvPool>(c);
+  pool->reset();
+  torch::manual_seed(static_cast<std::uint64_t>(seed));
+  for (int s = 0; s < steps; ++s) pool->step(torch::rand({envs, 20}) * 1.2 - 0.6);
+  return pool;
+}
+
+std::vector<const EnvData*> envs_of(EnvPool& pool) {
+  std::vector<const EnvData*> out;
+  for (int i = 0; i < pool.num_envs(); ++i) out.push_back(&pool.env(i));
+  return out;
+}
+
+VisionConfig config(SensorKind sensor, int points = 256) {
+  VisionConfig v;
+  v.sensor = sensor;
+  v.num_points = points;
+  return v;
+}
+
+/// Mean distance from each point of a to its nearest point of b (brute force).
+double mean_nearest(const PointCloud& a, const PointCloud& b) {
+  double s = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    float best = 1e9f;
+    for (std::size_t j = 0; j < b.size(); ++j)
+      best = std::min(best, (a.xyz(i) - b.xyz(j)).squaredNorm());
+    s += std::sqrt(best);
+  }
+  return a.size() ? s / a.size() : 0.0;
+}
+
+bool egl_available() {
+  try {
+    render::EglContext::create();
+    return true;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+TEST(PointSensor, OrientedSamplesCoverTheSurfaceWithOutwardNormals) {
+  const Mesh& cube = library_object("rubiks_cube").mesh;
+  Rng rng(1);
+  const SurfaceSamples s = sample_oriented_surface(cube, 0.002, rng);
+  EXPECT_NEAR(static_cast<double>(s.size()), surface_area(cube) / (0.002 * 0.002), 2.0);
+  const Eigen::Vector3f c = solid_centroid(cube).cast<float>();
+  ASSERT_EQ(s.begin.size(), s.faces() + 1);
+  EXPECT_EQ(s.begin.back(), s.size());
+  for (std::size_t f = 0; f < s.faces(); ++f) {
+    EXPECT_GT(s.normal[f].dot(s.anchor[f] - c), 0.f) << "face " << f;  // convex: outward
+    for (std::uint32_t i = s.begin[f]; i < s.begin[f + 1]; ++i)
+      EXPECT_NEAR(s.normal[f].dot(s.position[i] - s.anchor[f]), 0.f, 1e-5f);  // on its face
+  }
+  for (std::size_t i = 0; i < s.size(); ++i)
+    EXPECT_LE((s.position[i] - s.centre).norm(), s.radius + 1e-5f);
+  EXPECT_THROW(sample_oriented_surface(cube, 0.0, rng), std::invalid_argument);
+}
+
+// The two back-ends on the same in-hand states: the fused clouds must be the same surface
+// (symmetric Chamfer distance), of about the same size, and embed to about the same point.
+TEST(VisionObserver, PointsSensorMatchesTheRendererOnInHandStates) {
+  if (!egl_available()) GTEST_SKIP() << "no EGL on this machine";
+  auto pool = in_hand_pool(48, 30, 7);
+  const auto envs = envs_of(*pool);
+  VisionObserver points(pool->task(), pool->num_envs(), config(SensorKind::kPoints), 1);
+  VisionObserver render(pool->task(), pool->num_envs(), config(SensorKind::kRender), 1);
+  const auto a = points.fused(envs);
+  const auto b = render.fused(envs);
+  std::vector<double> chamfer_mm, ratio;
+  for (std::size_t e = 0; e < envs.size(); ++e) {
+    if (b[e].size() < 50) continue;  // the object barely visible (fallen behind the hand)
+    chamfer_mm.push_back(500.0 * (mean_nearest(a[e], b[e]) + mean_nearest(b[e], a[e])));
+    ratio.push_back(static_cast<double>(a[e].size()) / b[e].size());
+  }
+  ASSERT_GE(chamfer_mm.size(), 40u);
+  std::sort(chamfer_mm.begin(), chamfer_mm.end());
+  std::sort(ratio.begin(), ratio.end());
+  const double mean = std::accumulate(chamfer_mm.begin(), chamfer_mm.end(), 0.0) / chamfer_mm.size();
+  const double p95 = chamfer_mm[static_cast<std::size_t>(0.95 * (chamfer_mm.size() - 1))];
+  const double ratio_median = ratio[ratio.size() / 2];
+  std::printf("sensor equivalence over %zu states: Chamfer mean %.3f mm, p95 %.3f mm; "
+              "visible-count ratio points/render median %.3f, range [%.3f, %.3f]\n",
+              chamfer_mm.size(), mean, p95, ratio_median, ratio.front(), ratio.back());
+  // Both sample the surface about once per pixel (2.3 mm at 0.4 m): a Chamfer distance of about
+  // half a pixel is the sampling itself, not a difference of surfaces.
+  EXPECT_LT(mean, 1.5);
+  EXPECT_LT(p95, 2.0);
+  EXPECT_GT(ratio_median, 0.9);
+  EXPECT_LT(ratio_median, 1.1);
+
+  // Under the shipped small encoder (when present): the two observations of one state are much
+  // closer in latent space than two states are.
+  const fs::path enc_path = fs::path(REORIENT_SOURCE_DIR) / "models/encoder_small/encoder.pt";
+  if (!fs::exists(enc_path)) return;
+  nn::PointNet2Encoder enc = learn::load_encoder(enc_path);
+  enc->eval();
+  VisionObserver pts(pool->task(), pool->num_envs(), config(SensorKind::kPoints, enc->config().num_points), 2);
+  VisionObserver ren(pool->task(), pool->num_envs(), config(SensorKind::kRender, enc->config().num_points), 2);
+  VisionObserver pts2(pool->task(), pool->num_envs(), config(SensorKind::kPoints, enc->config().num_points), 3);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor za = enc->forward(pts.observe(envs).current);
+  const torch::Tensor zb = enc->forward(ren.observe(envs).current);
+  const torch::Tensor zc = enc->forward(pts2.observe(envs).current);
+  const double same = (za - zb).norm(2, 1).mean().item<double>();
+  // The floor: two observations of one state by one sensor differ by their resampling/jitter.
+  const double noise = (za - zc).norm(2, 1).mean().item<double>();
+  const double other = (za - zb.roll(1, 0)).norm(2, 1).mean().item<double>();
+  std::printf("embedding distance, same state: points vs render %.3f, points vs points (other "
+              "resampling) %.3f; another state %.3f\n", same, noise, other);
+  EXPECT_LT(same, 0.5 * other);
+  EXPECT_LT(same, 1.5 * noise);
+}
+
+TEST(VisionObserver, GoalCloudIsDrawnOncePerGoalAndAgainWhenItChanges) {
+  auto pool = in_hand_pool(3, 2, 3);
+  const auto envs = envs_of(*pool);
+  VisionObserver obs(pool->task(), 3, config(SensorKind::kPoints, 128), 5);
+  const VisionBatch a = obs.observe(envs);
+  const VisionBatch b = obs.observe(envs);
+  EXPECT_EQ(obs.timers().goals_drawn, 3);
+  EXPECT_TRUE(torch::equal(a.goal, b.goal));
+  EXPECT_TRUE(torch::equal(a.goal_version, b.goal_version));
+  EXPECT_FALSE(torch::equal(a.current, b.current));  // resampled and jittered every step
+  pool->env(1).set_goal(so3::exp(Eigen::Vector3d(0, 0, 0.3)) * pool->env(1).goal());
+  const VisionBatch c = obs.observe(envs);
+  EXPECT_EQ(obs.timers().goals_drawn, 4);
+  const auto va = a.goal_version.accessor<std::int64_t, 1>();
+  const auto vc = c.goal_version.accessor<std::int64_t, 1>();
+  EXPECT_EQ(vc[0], va[0]);
+  EXPECT_NE(vc[1], va[1]);
+  EXPECT_EQ(vc[2], va[2]);
+  EXPECT_TRUE(torch::equal(c.goal[0], a.goal[0]));
+  EXPECT_FALSE(torch::equal(c.goal[1], a.goal[1]));
+  // The goal cloud is the canonical mesh at the goal orientation, centred on the rig target.
+  const auto gc = c.goal_centroid.accessor<float, 2>();
+  for (int k = 0; k < 3; ++k)
+    EXPECT_NEAR(gc[1][k], obs.config().rig.target[k], 0.01) << k;
+  // Shapes and the mask.
+  EXPECT_EQ(c.current.sizes(), (std::vector<std::int64_t>{3, 128, 6}));
+  EXPECT_EQ(c.current_mask.sizes(), (std::vector<std::int64_t>{3, 128}));
+  const auto vis = c.visible.accessor<std::int32_t, 1>();
+  for (int e = 0; e < 3; ++e)
+    EXPECT_EQ(c.current_mask[e].sum().item<std::int64_t>(), std::min<std::int64_t>(vis[e], 128));
+}
+
+TEST(VisionObserver, BatchesAreTheSameAtAnyThreadCount) {
+  auto run = [](int threads) {
+    at::set_num_threads(threads);
+    auto pool = in_hand_pool(6, 10, 11);
+    VisionObserver obs(pool->task(), 6, config(SensorKind::kPoints, 128), 9);
+    obs.observe(envs_of(*pool));
+    return obs.observe(envs_of(*pool));
+  };
+  const VisionBatch one = run(1);
+  const VisionBatch two = run(2);
+  at::set_num_threads(2);
+  EXPECT_TRUE(torch::equal(one.current, two.current));
+  EXPECT_TRUE(torch::equal(one.current_mask, two.current_mask));
+  EXPECT_TRUE(torch::equal(one.goal, two.goal));
+  EXPECT_TRUE(torch::equal(one.current_centroid, two.current_centroid));
+}
+
+TEST(VisionObserver, RejectsAnUnresolvedPointCount) {
+  auto pool = in_hand_pool(1, 0, 1);
+  try {
+    VisionObserver obs(pool->task(), 1, config(SensorKind::kPoints, 0), 1);
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.field(), "config.vision.num_points");
+  }
+}
+
+}  // namespace
+}  // namespace reorient
