@@ -4,9 +4,9 @@
 //
 //   method             ActorInput                      features
 //   teacher            IdentityActorInput             VecStep::actor_obs (154-dim teacher)
-//   frozen encoder     (later) FrozenEncoderActorInput [proprio 133, z_cur, z_goal, c_cur, c_goal]:
-//                      splits actor_obs into proprio + the env's point clouds, runs the frozen
-//                      PointNet++ under NoGradGuard, concatenates
+//   ours               FrozenEncoderActorInput        [proprio 133, z_cur, z_goal, c_cur, c_goal]
+//                      (frozen_encoder_input.h): the env's proprio layout + its point clouds
+//                      (VecStep::clouds) through the frozen PointNet++ under NoGradGuard
 //   flow / Point-MAE   (later) the same pattern with their encoders
 //   student            (later) the distilled student's input (its own layout)
 //
@@ -38,6 +38,9 @@ class ActorInput {
   virtual int dim() const = 0;
   /// The actor's input for every env of `step`: (E, dim()) float32, no autograd history.
   virtual torch::Tensor features(const VecStep& step) = 0;
+  /// What a checkpoint must record to rebuild this input (written into the policy header as
+  /// "actor_input_config"; the encoder checkpoint of a frozen-encoder input, ...).
+  virtual json describe() const { return json::object(); }
 };
 
 /// The teacher: the actor reads the env's actor observation unchanged.

@@ -184,6 +184,7 @@ void PpoRunner::save(const std::filesystem::path& path) const {
                {"iteration", iteration_},
                {"learning_rate", ppo_->learning_rate()},
                {"actor_input", input_.name()},
+               {"actor_input_config", input_.describe()},
                {"actor_dim", input_.dim()},
                {"critic_dim", spec_.critic_dim},
                {"num_actions", spec_.num_actions},
