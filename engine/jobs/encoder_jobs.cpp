@@ -1,6 +1,7 @@
 #include "engine/nn/threads.h"
 #include "engine/jobs/encoder_jobs.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -86,7 +87,9 @@ void run_encoder_train(const EncoderTrainJobConfig& cfg, RunContext& ctx) {
 
   const auto enc_path = ctx.artifacts_dir() / "encoder.pt";
   learn::save_checkpoint(enc_path, *trainer.model(), nullptr,
-                         json{{"format", "reorient.encoder/1"}, {"encoder", config::to_json(arch)}});
+                         json{{"format", "reorient.encoder/1"},
+                              {"encoder", config::to_json(arch)},
+                              {"objects", cfg.train.objects}});
   ctx.artifact("encoder.pt");
   learn::export_state_dict(ctx.artifacts_dir() / "encoder_state_dict.pt", *trainer.model());
   ctx.artifact("encoder_state_dict.pt");
@@ -157,7 +160,12 @@ void run_encoder_finetune(const EncoderFinetuneConfig& cfg, RunContext& ctx) {
   ps.holdout_fraction = cfg.holdout_fraction;
   ps.eval_pairs = cfg.eval_pairs;
   ps.seed = cfg.seed;
-  auto pairs = std::make_unique<learn::RenderedPairs>(read_rendered_dataset(cfg.dataset), ps);
+  RenderedDataset dataset = read_rendered_dataset(cfg.dataset);
+  // The objects the encoder knows: its base's and the dataset's.
+  json objects = learn::read_checkpoint_meta(cfg.checkpoint).value("objects", json::array());
+  for (const std::string& o : dataset.objects)
+    if (std::find(objects.begin(), objects.end(), o) == objects.end()) objects.push_back(o);
+  auto pairs = std::make_unique<learn::RenderedPairs>(std::move(dataset), ps);
   learn::RenderedPairs& data = *pairs;
   if (data.skipped())
     ctx.log("skipped " + std::to_string(data.skipped()) + " samples with no visible point");
@@ -188,6 +196,7 @@ void run_encoder_finetune(const EncoderFinetuneConfig& cfg, RunContext& ctx) {
                          json{{"format", "reorient.encoder/1"},
                               {"encoder", config::to_json(arch)},
                               {"finetuned_from", cfg.checkpoint},
+                              {"objects", objects},
                               {"dataset", cfg.dataset}});
   ctx.artifact("encoder.pt");
   json summary = json::object();

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <sstream>
 
@@ -14,6 +15,11 @@
 #include "engine/core/timer.h"
 #include "engine/jobs/registry.h"
 #include "engine/jobs/sim_vec_env.h"
+#include "engine/jobs/vision_vec_env.h"
+#include "engine/geometry/cloud_codec.h"
+#include "engine/geometry/so3.h"
+#include "engine/learn/checkpoint.h"
+#include "engine/learn/frozen_encoder_input.h"
 #include "engine/eval/policy_eval.h"
 #include "engine/learn/policy_checkpoint.h"
 #include "engine/learn/ppo_runner.h"
@@ -51,6 +57,68 @@ void add_preset_kind(JobRegistry* r, const std::string& name, const std::string&
   r->add_kind(std::move(k));
 }
 
+/// The frozen encoder of a point-cloud policy, checked before anything runs: the file exists and
+/// is an encoder; the task's object is one it was trained on (when it records its objects);
+/// `vision->num_points` is resolved to (or must equal) its point count.
+nn::PointNet2Encoder load_frozen_encoder(const std::string& path, const std::string& field,
+                                         const std::string& object, VisionConfig* vision,
+                                         const std::string& vision_field, RunContext& ctx) {
+  if (path.empty()) throw ConfigError(field, "method 'ours' needs an encoder checkpoint");
+  if (!std::filesystem::is_regular_file(path))
+    throw RunError(field + ": the encoder checkpoint '" + path + "' does not exist");
+  nn::PointNet2Encoder enc = learn::load_encoder(path);
+  const json meta = learn::read_checkpoint_meta(path);
+  if (meta.contains("objects") && meta["objects"].is_array()) {
+    const auto& objs = meta["objects"];
+    if (std::find(objs.begin(), objs.end(), object) == objs.end())
+      throw RunError("encoder checkpoint '" + path + "' was trained on " + objs.dump() +
+                     ", not on the task's object '" + object + "'");
+  } else {
+    ctx.log("warning: encoder checkpoint '" + path +
+            "' records no object set; the task's object '" + object + "' is not checked");
+  }
+  const auto& ec = enc->config();
+  if (ec.in_channels != 6)
+    throw RunError("encoder checkpoint '" + path + "' reads " + std::to_string(ec.in_channels) +
+                   " channels per point; the cameras give 6 (xyz rgb)");
+  if (vision->num_points == 0) {
+    vision->num_points = ec.num_points;
+  } else if (vision->num_points != ec.num_points) {
+    throw RunError(vision_field + ".num_points is " + std::to_string(vision->num_points) +
+                   " but encoder checkpoint '" + path + "' reads " +
+                   std::to_string(ec.num_points) + " points per cloud");
+  }
+  return enc;
+}
+
+/// The env and the actor input of a method.
+struct PolicyEnv {
+  std::unique_ptr<SimVecEnv> sim;
+  std::unique_ptr<VisionVecEnv> vision;
+  std::unique_ptr<learn::ActorInput> input;
+  learn::FrozenEncoderActorInput* ours = nullptr;
+
+  learn::VecEnv& env() { return sim ? static_cast<learn::VecEnv&>(*sim) : *vision; }
+  EnvPool& pool() { return sim ? sim->pool() : vision->pool(); }
+};
+
+PolicyEnv make_policy_env(PolicyMethod method, const EnvPoolConfig& env_cfg,
+                          const VisionConfig& vision, const nn::PointNet2Encoder& encoder,
+                          const std::string& encoder_path, const std::string& path) {
+  PolicyEnv p;
+  if (method == PolicyMethod::kTeacher) {
+    p.sim = std::make_unique<SimVecEnv>(env_cfg, path);
+    p.input = std::make_unique<learn::IdentityActorInput>(p.sim->spec(), "teacher");
+  } else {
+    p.vision = std::make_unique<VisionVecEnv>(env_cfg, vision, path, "config.vision");
+    auto in = std::make_unique<learn::FrozenEncoderActorInput>(p.vision->spec(), encoder,
+                                                               encoder_path);
+    p.ours = in.get();
+    p.input = std::move(in);
+  }
+  return p;
+}
+
 }  // namespace
 
 void PolicyTrainJobConfig::validate(const std::string& path) const {
@@ -58,16 +126,31 @@ void PolicyTrainJobConfig::validate(const std::string& path) const {
     throw ConfigError(path + ".env.actor_layout",
                       "method 'teacher' reads the 'teacher' layout, got '" +
                           std::string(enum_name(env.actor_layout)) + "'");
+  if (method == PolicyMethod::kOurs) {
+    if (env.actor_layout != ActorLayout::kProprio)
+      throw ConfigError(path + ".env.actor_layout",
+                        "method 'ours' reads the 'proprio' layout, got '" +
+                            std::string(enum_name(env.actor_layout)) + "'");
+    if (encoder.checkpoint.empty())
+      throw ConfigError(path + ".encoder.checkpoint", "method 'ours' needs an encoder checkpoint");
+  }
 }
 
 void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
   nn::set_torch_threads(cfg.torch_threads);
-  SimVecEnv env(cfg.env, "config.env");
-  learn::IdentityActorInput input(env.spec(), "teacher");
-  learn::PpoRunner runner(env, input, cfg.ppo, "config.ppo");
+  VisionConfig vision = cfg.vision;
+  nn::PointNet2Encoder encoder{nullptr};
+  if (cfg.method == PolicyMethod::kOurs)
+    encoder = load_frozen_encoder(cfg.encoder.checkpoint, "config.encoder.checkpoint",
+                                  cfg.env.task.object, &vision, "config.vision", ctx);
+  PolicyEnv train_env = make_policy_env(cfg.method, cfg.env, vision, encoder,
+                                        cfg.encoder.checkpoint, "config.env");
+  learn::VecEnv& env = train_env.env();
+  learn::PpoRunner runner(env, *train_env.input, cfg.ppo, "config.ppo");
   const auto spec = env.spec();
+  if (train_env.vision) ctx.log("vision: " + train_env.vision->observer().description());
   ctx.log("policy.train: method " + std::string(enum_name(cfg.method)) + ", actor " + spec.actor_layout + " (" +
-          std::to_string(spec.actor_dim) + "), critic " + spec.critic_layout + " (" +
+          std::to_string(train_env.input->dim()) + "), critic " + spec.critic_layout + " (" +
           std::to_string(spec.critic_dim) + "), " + std::to_string(spec.num_envs) + " envs x " +
           std::to_string(cfg.ppo.runner.num_steps_per_env) + " steps per iteration");
   eval::BestCheckpoint best(ctx);
@@ -76,10 +159,10 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
     const Stopwatch sw;
     EnvPoolConfig env_cfg = eval::protocol_env(cfg.env, cfg.env.task.object, cfg.eval.trials);
     env_cfg.seed = cfg.eval.seed;
-    SimVecEnv eval_env(env_cfg, "config.eval");
-    learn::IdentityActorInput eval_input(eval_env.spec(), "teacher");
+    PolicyEnv eval_env = make_policy_env(cfg.method, env_cfg, vision, encoder,
+                                         cfg.encoder.checkpoint, "config.eval");
     eval::EpisodeTally t;
-    t.add(eval::run_episodes(runner.model(), eval_input, eval_env,
+    t.add(eval::run_episodes(runner.model(), *eval_env.input, eval_env.env(),
                              env_cfg.task.episode_length + 1));
     eval::report_validation(ctx, iteration, t);
     const bool better = best.improves(t);
@@ -99,7 +182,13 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
   const bool done = runner.train(ctx, "policy.pt", [&](const learn::IterationStats& s) {
     steps_per_s += s.env_steps_per_s;
     ++n;
-    ctx.metric(s.iteration, "faults", static_cast<double>(env.pool().faults()));
+    ctx.metric(s.iteration, "faults", static_cast<double>(train_env.pool().faults()));
+    if (train_env.vision) {
+      const VisionEnvTimers vt = train_env.vision->timers();
+      ctx.metric(s.iteration, "vision_s", vt.vision);
+      ctx.metric(s.iteration, "physics_s", vt.physics);
+      train_env.vision->reset_timers();
+    }
     if (cfg.eval.every > 0 &&
         (s.iteration % cfg.eval.every == 0 || s.iteration == cfg.ppo.runner.iterations))
       evaluate(s.iteration);
@@ -109,8 +198,13 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
                   {"train_seconds", train_sw.seconds()},
                   {"eval_seconds", eval_s},
                   {"mean_env_steps_per_s", n > 0 ? steps_per_s / n : 0.0},
-                  {"faults", env.pool().faults()},
-                  {"checkpoint", "policy.pt"}};
+                  {"faults", train_env.pool().faults()},
+                  {"checkpoint", "policy.pt"},
+                  {"method", enum_name(cfg.method)}};
+  if (encoder) {
+    summary["encoder_checkpoint"] = cfg.encoder.checkpoint;
+    summary["encoder_fingerprint"] = learn::encoder_fingerprint(encoder);
+  }
   if (!best.best().is_null()) summary["best"] = best.best();
   ctx.summary(summary);
 }
@@ -119,42 +213,114 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
   nn::set_torch_threads(cfg.torch_threads);
   json meta;
   learn::ActorCritic model = learn::load_policy(cfg.checkpoint, &meta);
+  // The method from the header: "identity" (the teacher) or "ours" with its encoder.
+  const std::string input_name = meta.value("actor_input", std::string("identity"));
+  PolicyMethod method = PolicyMethod::kTeacher;
+  VisionConfig vision = cfg.vision;
+  nn::PointNet2Encoder encoder{nullptr};
+  std::string encoder_path;
+  if (input_name == "ours") {
+    method = PolicyMethod::kOurs;
+    const json ic = meta.value("actor_input_config", json::object());
+    encoder_path = cfg.encoder.checkpoint.empty() ? ic.value("encoder_checkpoint", std::string())
+                                                  : cfg.encoder.checkpoint;
+    encoder = load_frozen_encoder(encoder_path, "config.encoder.checkpoint", cfg.objects[0],
+                                  &vision, "config.vision", ctx);
+    for (std::size_t oi = 1; oi < cfg.objects.size(); ++oi) {
+      VisionConfig v = vision;
+      load_frozen_encoder(encoder_path, "config.encoder.checkpoint", cfg.objects[oi], &v,
+                          "config.vision", ctx);
+    }
+    if (ic.contains("encoder") && ic["encoder"] != config::to_json(encoder->config()))
+      throw RunError("encoder checkpoint '" + encoder_path +
+                     "' has another architecture than the encoder policy '" + cfg.checkpoint +
+                     "' was trained with (" + ic["encoder"].dump() + ")");
+    if (ic.contains("encoder_fingerprint") &&
+        ic["encoder_fingerprint"] != learn::encoder_fingerprint(encoder))
+      throw RunError("encoder checkpoint '" + encoder_path +
+                     "' has other weights than the encoder policy '" + cfg.checkpoint +
+                     "' was trained with (fingerprint " + ic["encoder_fingerprint"].dump() +
+                     " vs " + learn::encoder_fingerprint(encoder).dump() + ")");
+    ctx.log("policy method ours: encoder " + encoder_path);
+  } else if (input_name != "identity") {
+    throw RunError("checkpoint " + cfg.checkpoint + " has actor input '" + input_name +
+                   "', which policy.eval cannot build");
+  }
   json results = json::array();
+  std::int64_t vision_step = 0;  // x of latent_distance / geodesic_distance, over the objects
   std::ostringstream csv;
   csv << "object,trials,successes,avg_steps_to_reorient,drops,timeouts,faults\n";
   for (std::size_t oi = 0; oi < cfg.objects.size(); ++oi) {
     const std::string& object = cfg.objects[oi];
     ctx.progress(static_cast<double>(oi) / cfg.objects.size(), "evaluating " + object);
     const EnvPoolConfig env_cfg = eval::protocol_env(cfg.env, object, cfg.trials);
-    SimVecEnv env(env_cfg, "config.env");
+    if (method == PolicyMethod::kOurs && env_cfg.actor_layout != ActorLayout::kProprio)
+      throw ConfigError("config.env.actor_layout",
+                        "policy " + cfg.checkpoint + " (method ours) reads the 'proprio' layout, got '" +
+                            std::string(enum_name(env_cfg.actor_layout)) + "'");
+    PolicyEnv penv =
+        make_policy_env(method, env_cfg, vision, encoder, encoder_path, "config.env");
+    learn::VecEnv& env = penv.env();
     const auto spec = env.spec();
-    if (spec.actor_dim != meta.value("actor_dim", -1) ||
+    if (penv.input->dim() != meta.value("actor_dim", -1) ||
         spec.critic_dim != meta.value("critic_dim", -1))
       throw RunError("checkpoint " + cfg.checkpoint + " was trained on actor " +
                      meta.value("actor_layout", std::string("?")) + " (" +
                      std::to_string(meta.value("actor_dim", -1)) + "), this env gives " +
-                     spec.actor_layout + " (" + std::to_string(spec.actor_dim) + ")");
-    learn::IdentityActorInput input(spec);
+                     spec.actor_layout + " (" + std::to_string(penv.input->dim()) + ")");
+    learn::ActorInput& input = *penv.input;
     // Frames: the viewer is built once per object (its mesh) and only when frames are wanted.
     std::unique_ptr<SimViewer> viewer;
     const int video_trials = std::min(cfg.video_trials, spec.num_envs);
     if (cfg.frame_every > 0 || video_trials > 0) {
-      viewer = SimViewer::create(env.pool().task(), cfg.viewer, ctx);
+      viewer = SimViewer::create(penv.pool().task(), cfg.viewer, ctx);
       if (viewer && oi == 0) ctx.log("frames: " + viewer->description());
     }
     std::vector<int> written(video_trials, 0);
     const std::string snap_name = "eval_" + object;
+    // "ours": trial 0's latent distance next to its true d_R, and its two clouds.
+    auto on_vision_step = [&](int t, const std::vector<bool>& done) {
+      if (!penv.vision || done[0]) return;
+      const VisionBatch& b = penv.vision->last();
+      torch::Tensor z;
+      {
+        torch::NoGradGuard no_grad;
+        z = encoder->forward(torch::cat({b.current.slice(0, 0, 1), b.goal.slice(0, 0, 1)}));
+      }
+      const double latent = (z[0] - z[1]).norm().item<double>();
+      const EnvData::Poses poses = penv.pool().env(0).poses();
+      const double d_r = so3::geodesic(so3::Quat(poses.object.rotation()).normalized(), poses.goal);
+      ctx.metric(vision_step, "latent_distance", latent);
+      ctx.metric(vision_step, "geodesic_distance", d_r);
+      ++vision_step;
+      if (cfg.frame_every > 0 && t % cfg.frame_every == 0) {
+        auto row = [&](const torch::Tensor& clouds, std::int64_t n) {
+          const auto c = clouds[0].contiguous();
+          PointCloud pc(static_cast<std::size_t>(n));
+          std::copy(c.data_ptr<float>(), c.data_ptr<float>() + n * 6, pc.data());
+          return pc;
+        };
+        const std::int64_t visible =
+            std::min<std::int64_t>(b.visible[0].item<std::int32_t>(), b.current.size(1));
+        const PointCloud cur = row(b.current, visible), goal = row(b.goal, b.goal.size(1));
+        ctx.snapshot({Snapshot::Kind::kCloud, "obs_" + object + "_current", t,
+                      "application/x-reorient-cloud", encode_clouds({&cur})});
+        ctx.snapshot({Snapshot::Kind::kCloud, "obs_" + object + "_goal", t,
+                      "application/x-reorient-cloud", encode_clouds({&goal})});
+      }
+    };
     auto on_step = [&](int t, const std::vector<bool>& done) {
+      on_vision_step(t, done);
       if (!viewer) return;
       if (cfg.frame_every > 0 && t % cfg.frame_every == 0)
-        ctx.snapshot(viewer->snapshot(env.pool().env(0), snap_name, t));
+        ctx.snapshot(viewer->snapshot(penv.pool().env(0), snap_name, t));
       if (t % cfg.video_every != 0) return;
       for (int k = 0; k < video_trials; ++k) {
         if (done[k] || written[k] >= cfg.video_max_frames) continue;
         char rel[160];
         std::snprintf(rel, sizeof rel, "frames/%s/trial_%02d/frame_%04d.png", object.c_str(), k,
                       t);
-        viewer->write_png(env.pool().env(k), ctx.artifacts_dir() / rel);
+        viewer->write_png(penv.pool().env(k), ctx.artifacts_dir() / rel);
         ++written[k];
       }
     };
@@ -196,7 +362,8 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
             " reoriented, " + std::to_string(o.drops) + " drops, " + std::to_string(o.timeouts) +
             " time-outs");
   }
-  const json report = {{"checkpoint", cfg.checkpoint},
+  json report = {{"checkpoint", cfg.checkpoint},
+                 {"method", enum_name(method)},
                        {"protocol", {{"trials_per_object", cfg.trials},
                                      {"actions", cfg.actions == EvalActions::kStochastic
                                                      ? "stochastic (sampled from the policy)"
@@ -204,6 +371,10 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
                                      {"episode_length", cfg.env.task.episode_length},
                                      {"success_tolerance_rad", cfg.env.task.success_tolerance}}},
                        {"objects", results}};
+  if (encoder) {
+    report["encoder_checkpoint"] = encoder_path;
+    report["sensor"] = enum_name(vision.sensor);
+  }
   write_file_atomic(ctx.artifacts_dir() / "policy_eval.json", report.dump(2));
   ctx.artifact("policy_eval.json");
   write_file_atomic(ctx.artifacts_dir() / "policy_eval.csv", csv.str());

@@ -1,12 +1,24 @@
 // Job kinds of the policies:
-//   policy.train  PPO on the simulator's env pool (SimVecEnv); method "teacher": the actor reads
-//                 the 154-dim teacher layout, the critic the 190-dim privileged state.
+//   policy.train  PPO on the simulator's env pool; the critic reads the 190-dim privileged state,
+//                 the actor per `method`: "teacher" the 154-dim teacher layout (SimVecEnv);
+//                 "ours" the paper's policy, [proprio 133, z_cur, z_goal, c_cur, c_goal] = 395
+//                 from the frozen encoder `encoder.checkpoint` and the three cameras' fused
+//                 clouds (VisionVecEnv, `vision.sensor` "points" on the CPU or "render" with
+//                 EGL; engine/learn/frozen_encoder_input.h). The encoder is checked against the
+//                 task (its recorded objects) and the vision config (its point count) before
+//                 anything runs.
 //                 With eval.every > 0 it evaluates the policy mean every eval.every iterations
 //                 (policy.eval's protocol on the training task) and keeps the best checkpoint
 //                 as policy_best.pt: PPO's last iterate is not its best.
 //   policy.eval   the paper's protocol (Table 2): `trials` independent trials per object, each one
 //                 episode from reset with one random goal, deterministic actions, ended at the
 //                 first success; successes, average steps to reorient, drops, time-outs.
+//                 The method comes from the checkpoint's header; an "ours" policy reads the
+//                 encoder it was trained with (or `encoder.checkpoint`, which must have the same
+//                 architecture and weights fingerprint) and logs, while trial 0 runs, the
+//                 metrics latent_distance (||z_cur - z_goal||) and geodesic_distance (d_R, rad)
+//                 per step, and every `frame_every` steps the cloud snapshots
+//                 "obs_<object>_current" and "obs_<object>_goal".
 //                 Frames (engine/scene/sim_viewer.h): every `frame_every` steps a view of trial
 //                 0 as the kFrame snapshot "eval_<object>", and the first `video_trials` trials
 //                 of each object as PNG sequences artifacts/frames/<object>/trial_<k>/
@@ -28,6 +40,7 @@
 #include "engine/scene/sim_viewer.h"
 #include "engine/learn/classic_control.h"
 #include "engine/learn/ppo_config.h"
+#include "engine/scene/vision_observer.h"
 #include "engine/sim/env_pool.h"
 
 namespace reorient {
@@ -51,9 +64,21 @@ struct PolicyTrainEvalConfig {
   }
 };
 
-/// What the actor of a policy reads. "teacher": the privileged 154-dim teacher layout.
-enum class PolicyMethod { kTeacher };
-REORIENT_ENUM_NAMES(PolicyMethod, {PolicyMethod::kTeacher, "teacher"})
+/// What the actor of a policy reads. "teacher": the privileged 154-dim teacher layout; "ours":
+/// proprioception + frozen embeddings of the current and goal clouds + their centroids.
+enum class PolicyMethod { kTeacher, kOurs };
+REORIENT_ENUM_NAMES(PolicyMethod, {PolicyMethod::kTeacher, "teacher"}, {PolicyMethod::kOurs, "ours"})
+
+/// The frozen encoder of the point-cloud methods.
+struct PolicyEncoderConfig {
+  std::string checkpoint;  ///< encoder.pt of encoder.train / encoder.finetune
+
+  template <class V>
+  void visit(V& v) {
+    v("checkpoint", checkpoint,
+      "frozen encoder (encoder.pt of encoder.train / encoder.finetune); method \"ours\"");
+  }
+};
 
 /// The protocol's actions: the policy mean (the paper's), or samples of its Gaussian (a
 /// diagnostic: how much of a policy's success comes from its noise).
@@ -68,10 +93,14 @@ struct PolicyTrainJobConfig {
   learn::PpoConfig ppo = learn::ppo_preset(Preset::kSmall);
   int torch_threads = 1;  ///< libtorch intra-op threads for the networks (env threads: env.threads)
   PolicyTrainEvalConfig eval;
+  PolicyEncoderConfig encoder;  ///< "ours"
+  VisionConfig vision;          ///< "ours"
 
   template <class V>
   void visit(V& v) {
-    v("method", method, "what the actor reads");
+    v("method", method, "what the actor reads: \"teacher\" (privileged) or \"ours\" (clouds)");
+    v("encoder", encoder, "method ours: the frozen encoder");
+    v("vision", vision, "method ours: cameras, sensor and clouds");
     v("preset", preset, "PPO preset supplying the defaults of `ppo`");
     v("env", env, "the vectorised reorientation environments");
     v("ppo", ppo, "PPO (defaults from `preset`)");
@@ -94,11 +123,17 @@ struct PolicyEvalJobConfig {
   int video_every = 4;        ///< policy steps between PNG frames (4: 15 fps of the 60 Hz task)
   int video_max_frames = 120; ///< PNG frames per trial at most
   SimViewerConfig viewer;
+  /// "ours" policies: empty = the encoder recorded in the policy's checkpoint.
+  PolicyEncoderConfig encoder;
+  VisionConfig vision;
 
   template <class V>
   void visit(V& v) {
     v("checkpoint", checkpoint, "policy checkpoint (policy.pt of policy.train)",
       Rule().non_empty());
+    v("encoder", encoder,
+      "\"ours\" policies: the frozen encoder (empty: the one the policy was trained with)");
+    v("vision", vision, "\"ours\" policies: cameras, sensor and clouds");
     v("objects", objects, "library objects to evaluate", Rule().non_empty());
     v("trials", trials, "independent trials per object", Rule().ge(1).le(4096));
     v("env", env, "environment settings (object and num_envs are set per object)");

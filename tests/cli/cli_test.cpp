@@ -88,6 +88,32 @@ TEST(Cli, RunAssetsSampleWritesTheRunDirectory) {
   fs::remove_all(d);
 }
 
+// The paper's policy from the command line: 2 iterations of 4 envs on the shipped encoder.
+TEST(Cli, RunTrainsTheOursPolicy) {
+  const fs::path d = temp_dir("ours");
+  const std::string enc =
+      (fs::path(REORIENT_SOURCE_DIR) / "models/encoder_small/encoder.pt").string();
+  write_file_atomic(d / "spec.json", R"({"kind":"policy.train","config":{"method":"ours",)"
+                                     R"("encoder":{"checkpoint":")" + enc + R"("},)"
+                                     R"("env":{"num_envs":4,"actor_layout":"proprio",)"
+                                     R"("task":{"episode_length":10}},)"
+                                     R"("ppo":{"policy":{"actor_hidden":[16],"critic_hidden":[16]},)"
+                                     R"("runner":{"iterations":2,"num_steps_per_env":4}}}})");
+  Result r = run("run " + (d / "spec.json").string() + " --out " + (d / "out").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const json summary = json::parse(read_file(d / "out/summary.json"));
+  EXPECT_EQ(summary["status"], "succeeded");
+  EXPECT_EQ(summary["method"], "ours");
+  EXPECT_EQ(summary["iterations"], 2);
+  EXPECT_TRUE(fs::exists(d / "out/artifacts/policy.pt"));
+  // A wrong encoder path fails before training, naming the file.
+  Result bad = run("run " + (d / "spec.json").string() + " --set config.encoder.checkpoint=" +
+                   (d / "nope.pt").string() + " --out " + (d / "bad").string());
+  EXPECT_EQ(bad.status, 1) << bad.output;
+  EXPECT_NE(bad.output.find("nope.pt"), std::string::npos) << bad.output;
+  fs::remove_all(d);
+}
+
 TEST(Cli, InvalidSpecExitsTwoNamingTheField) {
   const fs::path d = temp_dir("bad");
   write_file_atomic(d / "spec.json", R"({"kind":"assets.sample","config":{"num_points":-1}})");

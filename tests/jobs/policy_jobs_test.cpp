@@ -15,6 +15,7 @@
 #include "engine/core/fs.h"
 #include "engine/jobs/registry.h"
 #include "engine/learn/checkpoint.h"
+#include "engine/learn/frozen_encoder_input.h"
 #include "engine/learn/policy_checkpoint.h"
 #include "engine/nn/threads.h"
 #include "tests/memory_context.h"
@@ -225,6 +226,177 @@ TEST(PolicyJobs, TrainingEvaluationKeepsTheBestCheckpoint) {
     if (e.second > top) top = e.second, top_it = e.first;
   EXPECT_EQ(after["iteration"], top_it);
   EXPECT_TRUE(fs::exists(more.artifacts_dir() / "policy_best.pt"));
+}
+
+/// An untrained small encoder saved as encoder.train saves one, trained "on" `objects`.
+fs::path save_encoder(const fs::path& path, const json& objects, int num_points = 512) {
+  nn::EncoderConfig c = nn::encoder_preset(Preset::kSmall);
+  c.num_points = num_points;
+  torch::manual_seed(0);
+  nn::PointNet2Encoder enc(c);
+  fs::create_directories(path.parent_path());
+  json meta = {{"format", "reorient.encoder/1"}, {"encoder", config::to_json(c)}};
+  if (!objects.is_null()) meta["objects"] = objects;
+  learn::save_checkpoint(path, *enc, nullptr, meta);
+  return path;
+}
+
+json ours_config(const fs::path& encoder, int iterations) {
+  return {{"method", "ours"},
+          {"encoder", {{"checkpoint", encoder.string()}}},
+          {"env", {{"num_envs", 4}, {"actor_layout", "proprio"}, {"task", {{"episode_length", 10}}}}},
+          {"ppo", {{"policy", {{"actor_hidden", {16}}, {"critic_hidden", {16}}}},
+                   {"runner", {{"iterations", iterations}, {"num_steps_per_env", 4}}}}},
+          {"torch_threads", 2}};
+}
+
+std::string run_error(const json& kind_and_config) {
+  const auto& r = builtin_registry();
+  MemoryContext ctx(fs::temp_directory_path() / "reorient_ours_bad");
+  try {
+    const JobSpec s = r.validate(kind_and_config);
+    r.find(s.kind)->run(s.config, ctx);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "<no error>";
+}
+
+// The paper's policy end to end: 2 iterations of 4 envs from the points sensor's clouds through
+// the frozen encoder, then the protocol on the checkpoint with its latent-distance metrics and
+// cloud snapshots.
+TEST(PolicyJobs, OursTrainsFromCloudsAndEvaluates) {
+  const auto& r = builtin_registry();
+  const fs::path root = fs::temp_directory_path() / "reorient_ours_job";
+  const fs::path enc = save_encoder(root / "encoder.pt", {"rubiks_cube"});
+  MemoryContext tctx(root / "train");
+  r.find("policy.train")->run(
+      r.validate({{"kind", "policy.train"}, {"config", ours_config(enc, 2)}}).config, tctx);
+  EXPECT_EQ(tctx.summary_json["iterations"], 2);
+  EXPECT_EQ(tctx.summary_json["method"], "ours");
+  EXPECT_TRUE(tctx.logged("vision: points sensor"));
+  const fs::path ckpt = tctx.artifacts_dir() / "policy.pt";
+  const json meta = learn::read_policy_header(ckpt);
+  EXPECT_EQ(meta["actor_input"], "ours");
+  EXPECT_EQ(meta["actor_dim"], 133 + 2 * 128 + 6);
+  EXPECT_EQ(meta["critic_dim"], 190);
+  EXPECT_EQ(meta["actor_input_config"]["encoder_checkpoint"], enc.string());
+  // The encoder on disk is what the policy was trained with, untouched.
+  EXPECT_EQ(meta["actor_input_config"]["encoder_fingerprint"],
+            learn::encoder_fingerprint(learn::load_encoder(enc)));
+  EXPECT_TRUE(tctx.has_metric("vision_s"));
+
+  MemoryContext ectx(root / "eval");
+  r.find("policy.eval")->run(
+      r.validate({{"kind", "policy.eval"},
+                  {"config", {{"checkpoint", ckpt.string()},
+                              {"trials", 2},
+                              {"env", {{"actor_layout", "proprio"},
+                                       {"task", {{"episode_length", 10}}}}},
+                              {"frame_every", 5},
+                              {"video_trials", 0}}}})
+          .config,
+      ectx);
+  const json& obj = ectx.summary_json["objects"][0];
+  EXPECT_EQ(obj["trials"], 2);
+  EXPECT_EQ(ectx.summary_json["method"], "ours");
+  EXPECT_EQ(ectx.summary_json["sensor"], "points");
+  const auto latent = ectx.series("latent_distance");
+  const auto geodesic = ectx.series("geodesic_distance");
+  ASSERT_GE(latent.size(), 2u);
+  EXPECT_EQ(latent.size(), geodesic.size());
+  for (const auto& [step, d] : geodesic) {
+    EXPECT_GE(d, 0.0);
+    EXPECT_LE(d, 3.1416);
+  }
+  int current = 0, goal = 0;
+  for (const auto& snap : ectx.snapshots) {
+    current += snap.name == "obs_rubiks_cube_current" && snap.kind == Snapshot::Kind::kCloud;
+    goal += snap.name == "obs_rubiks_cube_goal" && snap.kind == Snapshot::Kind::kCloud;
+  }
+  EXPECT_GE(current, 1);
+  EXPECT_EQ(current, goal);
+
+  // Evaluated with another encoder of the same architecture: refused, naming both files.
+  const fs::path other = root / "other.pt";
+  {
+    nn::PointNet2Encoder o(nn::encoder_preset(Preset::kSmall));
+    learn::save_checkpoint(other, *o, nullptr,
+                           {{"format", "reorient.encoder/1"},
+                            {"encoder", config::to_json(o->config())},
+                            {"objects", {"rubiks_cube"}}});
+  }
+  const std::string msg = run_error(
+      {{"kind", "policy.eval"},
+       {"config", {{"checkpoint", ckpt.string()},
+                   {"encoder", {{"checkpoint", other.string()}}},
+                   {"trials", 1},
+                   {"env", {{"actor_layout", "proprio"}}},
+                   {"video_trials", 0}}}});
+  EXPECT_NE(msg.find("other weights"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(other.string()), std::string::npos) << msg;
+}
+
+// A missing or mismatched encoder fails before training starts, naming the file and what is
+// wrong.
+TEST(PolicyJobs, OursRejectsAMissingOrMismatchedEncoder) {
+  const fs::path root = fs::temp_directory_path() / "reorient_ours_bad_encoders";
+  auto train = [](const json& config) { return json{{"kind", "policy.train"}, {"config", config}}; };
+  // No encoder at all: a config error on the field.
+  json none = ours_config("x", 1);
+  none.erase("encoder");
+  EXPECT_EQ(field_of(train(none)), "config.encoder.checkpoint");
+  // The teacher layout for ours.
+  json layout = ours_config("x", 1);
+  layout["env"]["actor_layout"] = "teacher";
+  EXPECT_EQ(field_of(train(layout)), "config.env.actor_layout");
+  // A file that does not exist.
+  std::string m = run_error(train(ours_config(root / "missing.pt", 1)));
+  EXPECT_NE(m.find("missing.pt"), std::string::npos) << m;
+  EXPECT_NE(m.find("does not exist"), std::string::npos) << m;
+  // An encoder of other objects.
+  const fs::path fruit = save_encoder(root / "fruit.pt", {"peach", "pear"});
+  m = run_error(train(ours_config(fruit, 1)));
+  EXPECT_NE(m.find("fruit.pt"), std::string::npos) << m;
+  EXPECT_NE(m.find("rubiks_cube"), std::string::npos) << m;
+  // Another point count than the vision config asks for.
+  const fs::path e256 = save_encoder(root / "e256.pt", {"rubiks_cube"}, 256);
+  json pts = ours_config(e256, 1);
+  pts["vision"] = {{"num_points", 512}};
+  m = run_error(train(pts));
+  EXPECT_NE(m.find("e256.pt"), std::string::npos) << m;
+  EXPECT_NE(m.find("256"), std::string::npos) << m;
+  EXPECT_NE(m.find("config.vision.num_points"), std::string::npos) << m;
+  // Not an encoder: a policy checkpoint.
+  m = run_error(train(ours_config(fs::temp_directory_path() / "reorient_ours_job/train/policy.pt", 1)));
+  EXPECT_NE(m.find("policy.pt"), std::string::npos) << m;
+}
+
+// configs/policy_ours_paper.json as shipped (the paper's encoder architecture and PPO) with the
+// scale cut down: 2 envs, the points sensor, an untrained paper encoder, 1 iteration.
+TEST(PolicyJobs, PaperOursPresetRunsAnIterationAtReducedScale) {
+  json spec = json::parse(read_file(fs::path(REORIENT_SOURCE_DIR) / "configs/policy_ours_paper.json"));
+  const fs::path root = fs::temp_directory_path() / "reorient_ours_paper";
+  fs::create_directories(root);
+  nn::EncoderConfig c = nn::encoder_preset(Preset::kPaper);
+  nn::PointNet2Encoder enc(c);
+  learn::save_checkpoint(root / "encoder.pt", *enc, nullptr,
+                         {{"format", "reorient.encoder/1"}, {"encoder", config::to_json(c)},
+                          {"objects", {"rubiks_cube"}}});
+  spec["config"]["encoder"]["checkpoint"] = (root / "encoder.pt").string();
+  spec["config"]["vision"]["sensor"] = "points";
+  spec["config"]["env"]["num_envs"] = 2;
+  spec["config"]["env"]["threads"] = 1;
+  spec["config"]["torch_threads"] = 2;
+  spec["config"]["ppo"] = {{"runner", {{"iterations", 1}, {"num_steps_per_env", 4}}},
+                           {"algorithm", {{"num_mini_batches", 2}}}};
+  const auto& r = builtin_registry();
+  MemoryContext ctx(root / "run");
+  r.find("policy.train")->run(r.validate(spec).config, ctx);
+  EXPECT_EQ(ctx.summary_json["iterations"], 1);
+  const json meta = learn::read_policy_header(ctx.artifacts_dir() / "policy.pt");
+  EXPECT_EQ(meta["actor_dim"], 395);
+  EXPECT_EQ(meta["actor_input_config"]["num_points"], 1024);
 }
 
 }  // namespace

@@ -152,5 +152,50 @@ TEST(ServerTraining, ServerKilledMidTrainingReattachesWithoutLosingMetrics) {
   fs::remove_all(d);
 }
 
+/// A tiny run of the paper's policy on the shipped small encoder: 2 iterations of 4 envs.
+json tiny_ours(int iterations) {
+  return {{"kind", "policy.train"},
+          {"config",
+           {{"method", "ours"},
+            {"encoder",
+             {{"checkpoint",
+               (fs::path(REORIENT_SOURCE_DIR) / "models/encoder_small/encoder.pt").string()}}},
+            {"env",
+             {{"num_envs", 4}, {"actor_layout", "proprio"}, {"task", {{"episode_length", 10}}}}},
+            {"ppo",
+             {{"policy", {{"actor_hidden", {16}}, {"critic_hidden", {16}}}},
+              {"runner", {{"iterations", iterations}, {"num_steps_per_env", 4}}}}}}}};
+}
+
+// The paper's policy through the server: policy.train with method ours, then policy.eval of
+// its checkpoint, whose latent-distance metrics and current/goal cloud pair reach the store.
+TEST(ServerTraining, OursPolicyTrainsAndEvaluatesThroughTheServer) {
+  const fs::path d = temp_dir("ours");
+  ServerProcess server(d / "data");
+  auto c = server.client();
+  const auto id = submit(c, tiny_ours(2));
+  ASSERT_TRUE(wait_state(c, id, "succeeded", 300)) << job_state(c, id);
+  const fs::path ckpt = d / "data" / "runs" / std::to_string(id) / "artifacts" / "policy.pt";
+  ASSERT_TRUE(fs::exists(ckpt));
+  const auto eval_id =
+      submit(c, {{"kind", "policy.eval"},
+                 {"config",
+                  {{"checkpoint", ckpt.string()},
+                   {"trials", 2},
+                   {"frame_every", 3},
+                   {"video_trials", 0},
+                   {"env", {{"actor_layout", "proprio"}, {"task", {{"episode_length", 10}}}}}}}});
+  ASSERT_TRUE(wait_state(c, eval_id, "succeeded", 300)) << job_state(c, eval_id);
+  const std::string base = "/api/jobs/" + std::to_string(eval_id);
+  const json snaps = get_json(c, base + "/snapshots?kind=cloud&limit=500")["snapshots"];
+  std::set<std::string> names;
+  for (const auto& sn : snaps) names.insert(sn["name"].get<std::string>());
+  EXPECT_TRUE(names.count("obs_rubiks_cube_current")) << snaps.dump();
+  EXPECT_TRUE(names.count("obs_rubiks_cube_goal")) << snaps.dump();
+  const json latent = get_json(c, base + "/metrics?name=latent_distance");
+  ASSERT_TRUE(latent.is_object()) << latent.dump();
+  EXPECT_FALSE(latent["metrics"].empty()) << latent.dump();
+}
+
 }  // namespace
 }  // namespace reorient::testing
