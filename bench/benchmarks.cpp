@@ -30,6 +30,12 @@ const std::vector<Benchmark>& all() {
        bench_encoder},
       {"tsne", "reorient bench tsne [--n 5000] [--dims 128]: t-SNE seconds, KL", bench_tsne},
       {"render", "reorient bench render [--envs 1,16,64,256] [--seconds 1] [--points 1024] [--objects a,b (default: all)]\n                     [--lod M (sensor level of detail, m; default 5e-4, 0 = full meshes)]\n                     [--scene primitives|hand (objects held by the simulated hand; adds the\n                      physics cost of a policy step and the render/physics ratio)]\n  fused clouds/s (3 RGB-D cameras 128x128 per env), draw/read-back/unproject/resample split", bench_render},
+      {"vision",
+       "reorient bench vision [--envs 1,16,64,128] [--sensors points,render] [--seconds 3]\n"
+       "                      [--threads 2] [--encoder models/encoder_small/encoder.pt]\n"
+       "  env steps/s of the paper's policy (physics + vision observation + frozen encoder +\n"
+       "  policy), split per part, per sensor and env count; the teacher layout's in the same run",
+       bench_vision},
       {"sim",
        "reorient bench sim [--envs 1,8,64] [--threads 1,2] [--seconds 2] [--object rubiks_cube]\n"
        "                  [--solver-iterations N (default: the task's, 20)]\n"

@@ -35,5 +35,6 @@ int bench_encoder(const std::vector<std::string>& args);
 int bench_render(const std::vector<std::string>& args);
 int bench_tsne(const std::vector<std::string>& args);
 int bench_sim(const std::vector<std::string>& args);
+int bench_vision(const std::vector<std::string>& args);
 
 }  // namespace reorient::bench
