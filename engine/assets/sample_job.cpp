@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "engine/assets/preview.h"
+#include "engine/geometry/cloud_codec.h"
 #include "engine/core/error.h"
 #include "engine/geometry/ply.h"
 #include "engine/geometry/so3.h"
@@ -83,6 +84,9 @@ void run_assets_sample(const AssetsSampleConfig& config, RunContext& ctx) {
   options.frame = q;
   publish_image(ctx, Snapshot::Kind::kFrame, "preview.png",
                 plot::encode_png(render_preview(cloud, options)));
+  // The cloud itself, for the dashboard's 3D viewer.
+  ctx.snapshot({Snapshot::Kind::kCloud, "cloud", 0, "application/x-reorient-cloud",
+                encode_clouds({&cloud})});
 
   Eigen::AlignedBox3f box;
   for (std::size_t i = 0; i < cloud.size(); ++i) box.extend(Eigen::Vector3f(cloud.xyz(i)));

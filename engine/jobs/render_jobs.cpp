@@ -5,6 +5,7 @@
 #include "engine/core/error.h"
 #include "engine/core/fs.h"
 #include "engine/core/stats.h"
+#include "engine/geometry/cloud_codec.h"
 #include "engine/jobs/registry.h"
 
 namespace reorient {
@@ -41,6 +42,17 @@ void run_dataset_render(const DatasetRenderConfig& cfg, RunContext& ctx) {
                                   cfg.viewer.format, cfg.viewer.jpeg_quality));
     }
     const auto obs = observe(&renderer, rig, envs, goals, cfg.observation, rng);
+    {
+      // The first sample of every batch for the dashboard's viewer: what the cameras fused
+      // (visible rows) beside its goal cloud (the canonical mesh as the sample shows it).
+      PointCloud seen(obs[0].current.visible);
+      std::copy(obs[0].current.cloud.data(),
+                obs[0].current.cloud.data() + seen.size() * PointCloud::kStride, seen.data());
+      ctx.snapshot({Snapshot::Kind::kCloud, "sample_current", begin,
+                    "application/x-reorient-cloud", encode_clouds({&seen})});
+      ctx.snapshot({Snapshot::Kind::kCloud, "sample_goal", begin, "application/x-reorient-cloud",
+                    encode_clouds({&obs[0].goal})});
+    }
     for (int e = 0; e < n; ++e) {
       RenderedSample s;
       s.object = (begin + e) % scenes.num_objects();

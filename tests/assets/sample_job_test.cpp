@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/geometry/cloud_codec.h"
 #include "engine/core/error.h"
 #include "engine/geometry/ply.h"
 #include "engine/geometry/so3.h"
@@ -53,7 +54,15 @@ TEST(AssetsSample, WritesThePlyThePreviewAndTheSummary) {
   EXPECT_EQ(png.rows, 128);
   EXPECT_EQ(ctx.artifacts, (std::vector<std::string>{"cloud.ply", "preview.png"}));
 
-  ASSERT_EQ(ctx.snapshots.size(), 1u);
+  ASSERT_EQ(ctx.snapshots.size(), 2u);
+  // The cloud for the 3D viewer: exactly the points of cloud.ply.
+  const Snapshot& cl = ctx.snapshots[1];
+  EXPECT_EQ(cl.kind, Snapshot::Kind::kCloud);
+  EXPECT_EQ(cl.name, "cloud");
+  const std::vector<PointCloud> decoded = decode_clouds(cl.bytes);
+  ASSERT_EQ(decoded.size(), 1u);
+  ASSERT_EQ(decoded[0].size(), cloud.size());
+  EXPECT_NEAR((decoded[0].xyz(7) - cloud.xyz(7)).norm(), 0.f, 1e-5f);
   const Snapshot& snap = ctx.snapshots[0];
   EXPECT_EQ(snap.kind, Snapshot::Kind::kFrame);
   EXPECT_EQ(snap.mime, "image/png");

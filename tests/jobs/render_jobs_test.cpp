@@ -8,6 +8,7 @@
 #include <set>
 
 #include "engine/core/error.h"
+#include "engine/geometry/cloud_codec.h"
 #include "engine/core/fs.h"
 #include "engine/jobs/encoder_jobs.h"
 #include "engine/jobs/registry.h"
@@ -42,9 +43,16 @@ TEST(RenderJobs, DatasetRenderThenFinetuneReportsCorrelationBeforeAndAfter) {
   } catch (const render::EglError& e) {
     GTEST_SKIP() << "no EGL display: " << e.what();
   }
-  ASSERT_EQ(render_ctx.snapshots.size(), 1u);
+  // One frame, then per batch of batch_envs samples its first sample's fused and goal clouds.
+  ASSERT_EQ(render_ctx.snapshots.size(), 1u + 2u * ((48 + dc.batch_envs - 1) / dc.batch_envs));
   EXPECT_EQ(render_ctx.snapshots[0].kind, Snapshot::Kind::kFrame);
   EXPECT_EQ(render_ctx.snapshots[0].mime, "image/jpeg");
+  EXPECT_EQ(render_ctx.snapshots[1].name, "sample_current");
+  EXPECT_EQ(render_ctx.snapshots[2].name, "sample_goal");
+  EXPECT_EQ(render_ctx.snapshots[2].kind, Snapshot::Kind::kCloud);
+  EXPECT_GT(decode_clouds(render_ctx.snapshots[1].bytes)[0].size(), 50u);
+  EXPECT_EQ(decode_clouds(render_ctx.snapshots[2].bytes)[0].size(),
+            static_cast<std::size_t>(dc.observation.goal_points));
   const RenderedDataset data = read_rendered_dataset(dir / "render" / "rendered_clouds.bin");
   ASSERT_EQ(data.samples.size(), 48u);
   double visible = 0;
