@@ -1,10 +1,14 @@
 #include "engine/eval/encoder_eval.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <sstream>
 
 #include "engine/core/fs.h"
+#include "engine/core/numbers.h"
+#include "engine/core/stats.h"
 #include "engine/plot/plot.h"
 
 namespace reorient::eval {
@@ -165,6 +169,97 @@ std::vector<std::string> write_eval_outputs(const EvalReport& report,
     written.push_back(prefix + file);
   }
   return written;
+}
+
+double roc_auc(const std::vector<double>& positives, const std::vector<double>& negatives) {
+  if (positives.empty() || negatives.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> all = positives;
+  all.insert(all.end(), negatives.begin(), negatives.end());
+  const std::vector<double> r = stats::ranks(all);  // average ranks of ties, 1-based
+  double sum = 0;
+  for (std::size_t i = 0; i < positives.size(); ++i) sum += r[i];
+  const double np = static_cast<double>(positives.size()), nn = static_cast<double>(negatives.size());
+  return (sum - np * (np + 1) / 2) / (np * nn);
+}
+
+namespace {
+
+torch::Tensor encode_all(nn::PointNet2Encoder& model, const torch::Tensor& clouds, int batch) {
+  std::vector<torch::Tensor> parts;
+  for (std::int64_t b = 0; b < clouds.size(0); b += batch)
+    parts.push_back(model->forward(clouds.slice(0, b, std::min<std::int64_t>(clouds.size(0), b + batch))));
+  return parts.empty() ? torch::empty({0}) : torch::cat(parts);
+}
+
+std::vector<double> to_vector(const torch::Tensor& t) {
+  const auto c = t.to(torch::kFloat64).contiguous();
+  return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
+}
+
+}  // namespace
+
+InHandResolution in_hand_resolution(nn::PointNet2Encoder& model, const torch::Tensor& current,
+                                    const torch::Tensor& current2, const torch::Tensor& goal,
+                                    const torch::Tensor& goal_same, const torch::Tensor& angle,
+                                    int batch_size) {
+  InHandResolution r;
+  r.pairs = current.size(0);
+  if (r.pairs < 2) return r;
+  torch::NoGradGuard no_grad;
+  model->eval();
+  const torch::Tensor z1 = encode_all(model, current, batch_size);
+  const torch::Tensor z2 = encode_all(model, current2, batch_size);
+  const torch::Tensor zg = encode_all(model, goal, batch_size);
+  const torch::Tensor z0 = encode_all(model, goal_same, batch_size);
+  const std::vector<double> d = to_vector((z2 - zg).norm(2, 1));
+  const std::vector<double> a = to_vector(angle);
+  r.pearson = stats::pearson(d, a);
+  r.spearman = stats::spearman(d, a);
+  r.mae = stats::mean_absolute_error(d, a);
+  std::vector<double> ds, as, near, far, at01;
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    if (a[i] <= 0.5) ds.push_back(d[i]), as.push_back(a[i]);
+    if (a[i] < 0.1) near.push_back(d[i]);
+    if (a[i] > 0.2 && a[i] < 0.4) far.push_back(d[i]);
+    if (a[i] >= 0.05 && a[i] <= 0.15) at01.push_back(d[i]);
+  }
+  r.spearman_small = ds.size() >= 2 ? stats::spearman(ds, as) : std::nan("");
+  r.auc = roc_auc(far, near);
+  r.auc_near = static_cast<long>(near.size());
+  r.auc_far = static_cast<long>(far.size());
+  r.latent_at_0_1 = at01.empty() ? std::nan("") : stats::mean(at01);
+  std::vector<double> noise = to_vector((z1 - z2).norm(2, 1));
+  r.self_noise = stats::mean(noise);
+  std::sort(noise.begin(), noise.end());
+  r.self_noise_p95 = noise[static_cast<std::size_t>(0.95 * (noise.size() - 1))];
+  r.zero_gap = stats::mean(to_vector((z1 - z0).norm(2, 1)));
+  r.calibration = stats::bin_by(a, d, 0.0, kPi, 16);
+  return r;
+}
+
+json InHandResolution::to_json() const {
+  auto num = [](double x) { return std::isfinite(x) ? json(x) : json(); };
+  return {{"pairs", pairs},
+          {"pearson", num(pearson)},
+          {"spearman", num(spearman)},
+          {"mae_rad", num(mae)},
+          {"spearman_small_angles", num(spearman_small)},
+          {"auc_near_vs_far", num(auc)},
+          {"auc_pairs", {{"near_below_0.1", auc_near}, {"far_0.2_to_0.4", auc_far}}},
+          {"latent_at_0.1_rad", num(latent_at_0_1)},
+          {"self_noise", num(self_noise)},
+          {"self_noise_p95", num(self_noise_p95)},
+          {"zero_angle_gap", num(zero_gap)},
+          {"calibration", [&] {
+             json bins = json::array();
+             for (std::size_t b = 0; b < calibration.centre.size(); ++b)
+               if (calibration.count[b] > 0)
+                 bins.push_back({{"angle", calibration.centre[b]},
+                                 {"mean", calibration.mean[b]},
+                                 {"std", calibration.stddev[b]},
+                                 {"count", calibration.count[b]}});
+             return bins;
+           }()}};
 }
 
 }  // namespace reorient::eval

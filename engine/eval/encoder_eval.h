@@ -51,6 +51,37 @@ struct EvalReport {
   json to_json() const;
 };
 
+/// What the paper's policy needs of an encoder near the goal, on in-hand pairs (partial fused
+/// cloud vs full goal cloud, engine/scene/in_hand_pairs.h): the latent distance against d_R over
+/// all pairs and over the small angles, how well it separates d_R < 0.1 (reached) from
+/// 0.2 < d_R < 0.4 (not yet), and its noise floors.
+struct InHandResolution {
+  long pairs = 0;
+  double pearson = 0, spearman = 0, mae = 0;  ///< all pairs
+  double spearman_small = 0;                  ///< pairs with d_R <= 0.5
+  /// ROC AUC of the latent distance separating d_R in (0.2, 0.4) from d_R < 0.1: the chance
+  /// that a pair of the first kind is the farther (ties count half).
+  double auc = 0;
+  long auc_near = 0, auc_far = 0;  ///< pairs of each kind
+  double latent_at_0_1 = 0;        ///< mean latent distance of pairs with d_R in [0.05, 0.15]
+  double self_noise = 0, self_noise_p95 = 0;  ///< two observations of one state
+  double zero_gap = 0;  ///< current vs the goal cloud at the object's own orientation (d_R = 0)
+  stats::Binned calibration;
+  json to_json() const;
+};
+
+/// Encodes the four clouds of every pair (eval mode, no gradient, `batch_size` clouds per
+/// forward) and measures the resolution. Shapes as InHandPairs: (B, N, 6) clouds, (B) angles.
+InHandResolution in_hand_resolution(nn::PointNet2Encoder& model, const torch::Tensor& current,
+                                    const torch::Tensor& current2, const torch::Tensor& goal,
+                                    const torch::Tensor& goal_same, const torch::Tensor& angle,
+                                    int batch_size = 64);
+
+/// ROC AUC of scores: P(score of a positive > score of a negative) + P(equal) / 2. NaN when a
+/// side is empty.
+double roc_auc(const std::vector<double>& positives, const std::vector<double>& negatives);
+
+
 /// Runs the encoder (switched to eval mode, no grad) on held-out pairs from `sampler`.
 EvalReport evaluate_encoder(nn::PointNet2Encoder& model, const learn::PairSampler& sampler,
                             const EncoderEvalSettings& settings);

@@ -145,6 +145,40 @@ void run_encoder_eval(const EncoderEvalJobConfig& cfg, RunContext& ctx) {
   summary["checkpoint"] = cfg.checkpoint;
   summary["headline"] = headline(report);
   summary["evaluation"] = report.to_json();
+  if (cfg.in_hand.pairs.states > 0) {
+    // The policy's comparison: in-hand fused clouds against goal clouds from the mesh.
+    VisionConfig vision = cfg.in_hand.vision;
+    if (vision.num_points == 0) vision.num_points = arch.num_points;
+    json in_hand = json::object();
+    for (std::size_t k = 0; k < cfg.in_hand.objects.size(); ++k) {
+      const std::string& object = cfg.in_hand.objects[k];
+      ctx.progress(0.5 + 0.5 * k / cfg.in_hand.objects.size(), "in-hand pairs of " + object);
+      const InHandPairs p =
+          sample_in_hand_pairs(object, cfg.in_hand.pairs, vision, "config.in_hand");
+      const eval::InHandResolution r = eval::in_hand_resolution(
+          model, p.current, p.current2, p.goal, p.goal_same, p.angle, cfg.settings.batch_size);
+      json j = r.to_json();
+      j["dropped_states"] = p.dropped;
+      j["sensor"] = enum_name(vision.sensor);
+      in_hand[object] = j;
+      const std::string m = "in_hand_" + object + "_";
+      ctx.metric(0, m + "pearson", r.pearson);
+      ctx.metric(0, m + "spearman_small", r.spearman_small);
+      ctx.metric(0, m + "auc", r.auc);
+      ctx.metric(0, m + "self_noise", r.self_noise);
+      char line[320];
+      std::snprintf(line, sizeof line,
+                    "in hand, %s: %ld pairs, pearson %.3f, spearman %.3f (d_R <= 0.5: %.3f), "
+                    "AUC d_R<0.1 vs 0.2-0.4 %.3f, latent at 0.1 rad %.3f, self-noise %.3f, "
+                    "gap at d_R=0 %.3f",
+                    object.c_str(), r.pairs, r.pearson, r.spearman, r.spearman_small, r.auc,
+                    r.latent_at_0_1, r.self_noise, r.zero_gap);
+      ctx.log(line);
+    }
+    summary["in_hand"] = in_hand;
+    write_file_atomic(ctx.artifacts_dir() / "in_hand.json", in_hand.dump(2));
+    ctx.artifact("in_hand.json");
+  }
   ctx.summary(summary);
   ctx.progress(1.0, "done");
 }

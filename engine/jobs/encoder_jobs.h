@@ -7,6 +7,7 @@
 
 #include "engine/eval/encoder_eval.h"
 #include "engine/learn/encoder_trainer.h"
+#include "engine/scene/in_hand_pairs.h"
 
 namespace reorient {
 
@@ -42,6 +43,21 @@ struct EncoderTrainJobConfig {
   void validate(const std::string& path) const { train.validate(path); }
 };
 
+/// encoder.eval's in-hand pairs (engine/scene/in_hand_pairs.h): the policy's real comparison,
+/// partial fused cloud in the hand vs full goal cloud, and the small-angle resolution on it.
+struct InHandEvalConfig {
+  std::vector<std::string> objects = {"rubiks_cube"};
+  InHandPairsConfig pairs;
+  VisionConfig vision;
+
+  template <class V>
+  void visit(V& v) {
+    v("objects", objects, "library objects held by the hand", Rule().one_of(object_names()));
+    pairs.visit(v);
+    v("vision", vision, "cameras and sensor (num_points 0 = the encoder's)");
+  }
+};
+
 struct EncoderEvalJobConfig {
   std::string checkpoint;
   std::vector<std::string> objects = {"peach", "pear", "rubiks_cube", "tuna_can"};
@@ -50,6 +66,7 @@ struct EncoderEvalJobConfig {
   learn::AugmentConfig augment;
   eval::EncoderEvalSettings settings;
   int threads = 0;
+  InHandEvalConfig in_hand;
 
   template <class V>
   void visit(V& v) {
@@ -61,6 +78,7 @@ struct EncoderEvalJobConfig {
     v("augment", augment, "jitter and shuffling");
     settings.visit(v);
     v("threads", threads, "torch threads (0 = all cores)", Rule().ge(0));
+    v("in_hand", in_hand, "in-hand pairs: the small-angle resolution the policy needs (states 0 = off)");
   }
   void validate(const std::string& path) const;
 };

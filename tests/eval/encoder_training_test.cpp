@@ -256,6 +256,44 @@ TEST(RenderedPairs, TrainsAnEncoderThroughTheTrainersLoop) {
   EXPECT_TRUE(std::isfinite(data.heldout_pearson(model)));
 }
 
+TEST(InHandResolution, RocAucCountsOrderedPairsAndHalfTies) {
+  EXPECT_DOUBLE_EQ(eval::roc_auc({3, 4}, {1, 2}), 1.0);
+  EXPECT_DOUBLE_EQ(eval::roc_auc({1, 2}, {3, 4}), 0.0);
+  EXPECT_DOUBLE_EQ(eval::roc_auc({1, 3}, {2, 4}), 0.25);  // only (3 > 2) of 4 pairs
+  EXPECT_DOUBLE_EQ(eval::roc_auc({2}, {2}), 0.5);
+  EXPECT_TRUE(std::isnan(eval::roc_auc({}, {1.0})));
+}
+
+// An "encoder" that is the identity on a 1-point cloud's x coordinate would be exact; a real
+// untrained encoder on clouds whose geometry encodes the angle must score a finite report with
+// the pairs it was given, and the same inputs give the same report.
+TEST(InHandResolution, MeasuresEveryFigureOnGivenPairs) {
+  nn::EncoderConfig c;
+  c.num_points = 64;
+  c.stages = {{0.5, 0.4, 8, {6, 16, 16}}, {0.5, 1.0, 8, {19, 32, 32}}};
+  c.head = {32, 16};
+  c.embedding_dim = 16;
+  torch::manual_seed(0);
+  nn::PointNet2Encoder enc(c);
+  const int B = 40;
+  torch::Tensor base = torch::rand({B, 64, 6});
+  torch::Tensor angle = torch::linspace(0.0, 1.0, B, torch::kFloat64);
+  // Goals: the cloud stretched along x in proportion to the angle.
+  torch::Tensor goal = base.clone();
+  goal.select(2, 0).mul_((1.0 + 3.0 * angle).to(torch::kFloat32).unsqueeze(1));
+  const auto r = eval::in_hand_resolution(enc, base, base, goal, base, angle, 16);
+  EXPECT_EQ(r.pairs, B);
+  EXPECT_DOUBLE_EQ(r.self_noise, 0.0);  // the same cloud twice
+  EXPECT_DOUBLE_EQ(r.zero_gap, 0.0);
+  EXPECT_EQ(r.auc_near, 4);   // angles 0, 1/39, 2/39, 3/39
+  EXPECT_EQ(r.auc_far, 8);    // 0.2 < a < 0.4: 8/39 .. 15/39
+  EXPECT_TRUE(std::isfinite(r.pearson));
+  EXPECT_TRUE(std::isfinite(r.auc));
+  const auto again = eval::in_hand_resolution(enc, base, base, goal, base, angle, 7);
+  EXPECT_NEAR(again.pearson, r.pearson, 1e-5);  // batch size does not change the result
+  EXPECT_EQ(r.to_json()["pairs"], B);
+}
+
 TEST(Checkpoint, ExportedStateDictIsAPickledDict) {
   auto c = tiny_config();
   EncoderTrainer t(c, objects_of(c));

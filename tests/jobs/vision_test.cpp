@@ -10,10 +10,13 @@
 
 #include "engine/assets/objects.h"
 #include "engine/assets/shadow_hand.h"
+#include "engine/jobs/registry.h"
 #include "engine/learn/checkpoint.h"
 #include "engine/render/egl_context.h"
+#include "engine/scene/in_hand_pairs.h"
 #include "engine/scene/point_sensor.h"
 #include "engine/sim/env_pool.h"
+#include "tests/memory_context.h"
 
 namespace reorient {
 namespace {
@@ -190,6 +193,65 @@ TEST(VisionObserver, BatchesAreTheSameAtAnyThreadCount) {
   EXPECT_TRUE(torch::equal(one.current_mask, two.current_mask));
   EXPECT_TRUE(torch::equal(one.goal, two.goal));
   EXPECT_TRUE(torch::equal(one.current_centroid, two.current_centroid));
+}
+
+TEST(InHandPairs, StatesInTheHandWithGoalsAtTheirDrawnAngles) {
+  InHandPairsConfig c;
+  c.states = 12;
+  c.settle_steps = 10;
+  const InHandPairs p = sample_in_hand_pairs("rubiks_cube", c, config(SensorKind::kPoints, 128));
+  const std::int64_t B = p.current.size(0);
+  EXPECT_EQ(B + p.dropped, 12);
+  ASSERT_GE(B, 6);
+  for (const torch::Tensor* t : {&p.current, &p.current2, &p.goal, &p.goal_same})
+    EXPECT_EQ(t->sizes(), (std::vector<std::int64_t>{B, 128, 6}));
+  EXPECT_FALSE(torch::equal(p.current, p.current2));  // two observations, two resamplings
+  const auto a = p.angle.accessor<double, 1>();
+  for (std::int64_t i = 0; i < B; ++i) {
+    EXPECT_GE(a[i], 0.0);
+    EXPECT_LE(a[i], 3.1416);
+  }
+  // Every state kept has the object in view.
+  const auto vis = p.visible.accessor<std::int32_t, 1>();
+  for (std::int64_t i = 0; i < B; ++i) EXPECT_GT(vis[i], 30) << "state " << i;
+  // Deterministic for the seed.
+  const InHandPairs q = sample_in_hand_pairs("rubiks_cube", c, config(SensorKind::kPoints, 128));
+  EXPECT_TRUE(torch::equal(p.current, q.current));
+  EXPECT_TRUE(torch::equal(p.angle, q.angle));
+}
+
+// encoder.eval with in-hand pairs: the small-angle figures per object in the summary, the
+// metrics and in_hand.json.
+TEST(InHandPairs, EncoderEvalReportsTheSmallAngleResolution) {
+  const fs::path dir = fs::temp_directory_path() / "reorient_in_hand_eval";
+  fs::create_directories(dir);
+  nn::EncoderConfig arch;
+  arch.num_points = 128;
+  arch.stages = {{0.5, 0.3, 16, {6, 16, 32}}, {0.25, 0.8, 16, {35, 64, 64}}};
+  arch.head = {64, 32};
+  arch.embedding_dim = 32;
+  torch::manual_seed(0);
+  nn::PointNet2Encoder model(arch);
+  learn::save_checkpoint(dir / "encoder.pt", *model, nullptr,
+                         json{{"format", "reorient.encoder/1"}, {"encoder", config::to_json(arch)}});
+  const auto& r = builtin_registry();
+  const JobSpec spec = r.validate(
+      {{"kind", "encoder.eval"},
+       {"config", {{"checkpoint", (dir / "encoder.pt").string()},
+                   {"objects", {"rubiks_cube"}},
+                   {"pairs_per_object", 8},
+                   {"occlusion_levels", {0.0}},
+                   {"threads", 2},
+                   {"in_hand", {{"states", 16}, {"settle_steps", 10}}}}}});
+  test::MemoryContext ctx(dir / "run");
+  r.find("encoder.eval")->run(spec.config, ctx);
+  const json& ih = ctx.summary_json["in_hand"]["rubiks_cube"];
+  EXPECT_EQ(ih["pairs"].get<int>() + ih["dropped_states"].get<int>(), 16);
+  for (const char* k : {"pearson", "spearman", "self_noise", "zero_angle_gap", "mae_rad"})
+    EXPECT_TRUE(ih[k].is_number()) << k << ": " << ih.dump();
+  EXPECT_EQ(ih["sensor"], "points");
+  EXPECT_TRUE(ctx.has_metric("in_hand_rubiks_cube_self_noise"));
+  EXPECT_TRUE(fs::exists(ctx.artifacts_dir() / "in_hand.json"));
 }
 
 TEST(VisionObserver, RejectsAnUnresolvedPointCount) {
