@@ -6,8 +6,10 @@
 #include <cmath>
 #include <cstdio>
 
+#include "engine/assets/objects.h"
 #include "engine/core/error.h"
 #include "engine/core/fs.h"
+#include "engine/jobs/in_hand_pair_source.h"
 #include "engine/jobs/registry.h"
 #include "engine/learn/checkpoint.h"
 #include "engine/learn/rendered_pairs.h"
@@ -183,9 +185,114 @@ void run_encoder_eval(const EncoderEvalJobConfig& cfg, RunContext& ctx) {
   ctx.progress(1.0, "done");
 }
 
+void EncoderFinetuneConfig::validate(const std::string& path) const {
+  if (source == FinetuneSource::kRendered && dataset.empty())
+    throw ConfigError(path + ".dataset", "source 'rendered' needs a rendered_clouds.bin");
+}
+
+namespace {
+
+/// encoder.finetune on in-hand pairs mixed with mesh pairs; held-out in-hand resolution before
+/// and after.
+void finetune_in_hand(const EncoderFinetuneConfig& cfg, nn::PointNet2Encoder model,
+                      RunContext& ctx) {
+  const nn::EncoderConfig arch = model->config();
+  const FinetuneInHandConfig& ih = cfg.in_hand;
+  VisionConfig vision = ih.vision;
+  if (vision.num_points == 0) vision.num_points = arch.num_points;
+  if (vision.num_points != arch.num_points)
+    throw RunError("config.in_hand.vision.num_points is " + std::to_string(vision.num_points) +
+                   " but encoder checkpoint '" + cfg.checkpoint + "' reads " +
+                   std::to_string(arch.num_points) + " points");
+  // The encoder's own objects give the mesh pairs; the in-hand objects join its object list.
+  json objects = learn::read_checkpoint_meta(cfg.checkpoint).value("objects", json::array());
+  std::vector<const ObjectModel*> mesh_objects;
+  for (const auto& o : objects) mesh_objects.push_back(&library_object(o.get<std::string>()));
+  if (mesh_objects.empty() && ih.mesh_per_batch > 0)
+    ctx.log("warning: encoder checkpoint '" + cfg.checkpoint +
+            "' records no objects: no mesh pairs are mixed in");
+  for (const std::string& o : ih.objects)
+    if (std::find(objects.begin(), objects.end(), o) == objects.end()) objects.push_back(o);
+
+  InHandPairSource::Settings st;
+  st.objects = ih.objects;
+  st.pairs = ih.pairs;
+  st.vision = vision;
+  st.in_hand_per_batch = ih.in_hand_per_batch;
+  st.mesh_per_batch = ih.mesh_per_batch;
+  st.mesh_occlusion = ih.mesh_occlusion;
+  st.seed = cfg.seed;
+  learn::AugmentConfig augment;
+  auto source = std::make_unique<InHandPairSource>(st, mesh_objects, learn::OcclusionConfig{},
+                                                   augment);
+  const std::int64_t steps = source->steps_per_epoch();
+
+  // Held-out states: another seed than every training epoch's.
+  InHandPairsConfig held = ih.pairs;
+  held.states = ih.eval_states;
+  held.seed = ih.pairs.seed ^ 0x4e1d07ULL;
+  std::vector<InHandPairs> heldout;
+  for (const std::string& o : ih.objects)
+    heldout.push_back(sample_in_hand_pairs(o, held, vision, "config.in_hand"));
+  auto evaluate = [&](const std::string& when, std::int64_t step) {
+    json out = json::object();
+    for (std::size_t k = 0; k < ih.objects.size(); ++k) {
+      const InHandPairs& p = heldout[k];
+      const auto r = eval::in_hand_resolution(model, p.current, p.current2, p.goal, p.goal_same,
+                                              p.angle);
+      out[ih.objects[k]] = r.to_json();
+      const std::string m = "heldout_" + ih.objects[k] + "_";
+      ctx.metric(step, m + "auc", r.auc);
+      ctx.metric(step, m + "spearman_small", r.spearman_small);
+      ctx.metric(step, m + "pearson", r.pearson);
+      ctx.metric(step, m + "zero_angle_gap", r.zero_gap);
+      ctx.metric(step, m + "self_noise", r.self_noise);
+      char line[300];
+      std::snprintf(line, sizeof line,
+                    "held-out in-hand %s (%s): pearson %.3f, spearman d_R<=0.5 %.3f, AUC %.3f, "
+                    "latent at 0.1 rad %.3f, self-noise %.3f, gap at 0 %.3f",
+                    ih.objects[k].c_str(), when.c_str(), r.pearson, r.spearman_small, r.auc,
+                    r.latent_at_0_1, r.self_noise, r.zero_gap);
+      ctx.log(line);
+    }
+    return out;
+  };
+  ctx.progress(0.0, "evaluating before fine-tuning");
+  const json before = evaluate("before", 0);
+
+  learn::EncoderTrainConfig tc;
+  tc.encoder = arch;
+  tc.epochs = cfg.epochs;
+  tc.batch_size = ih.in_hand_per_batch + ih.mesh_per_batch;
+  tc.optimizer.lr = cfg.lr;
+  tc.optimizer.weight_decay = 0;
+  tc.optimizer.warmup_epochs = static_cast<double>(cfg.warmup_steps) / steps;
+  tc.optimizer.min_lr = 0;
+  tc.seed = cfg.seed;
+  tc.threads = cfg.threads;
+  tc.log_every_steps = 1;
+  learn::EncoderTrainer trainer(tc, model, std::move(source));
+  if (!trainer.train(ctx)) return;  // stopped: the checkpoint is written, the job ends cancelled
+  const json after = evaluate("after", trainer.global_step());
+  learn::save_checkpoint(ctx.artifacts_dir() / "encoder.pt", *model, nullptr,
+                         json{{"format", "reorient.encoder/1"},
+                              {"encoder", config::to_json(arch)},
+                              {"finetuned_from", cfg.checkpoint},
+                              {"objects", objects},
+                              {"source", "in_hand"}});
+  ctx.artifact("encoder.pt");
+  ctx.summary({{"source", "in_hand"},
+               {"steps", trainer.global_step()},
+               {"in_hand_before", before},
+               {"in_hand_after", after}});
+}
+
+}  // namespace
+
 void run_encoder_finetune(const EncoderFinetuneConfig& cfg, RunContext& ctx) {
   nn::set_torch_threads(cfg.threads);
   nn::PointNet2Encoder model = learn::load_encoder(cfg.checkpoint);
+  if (cfg.source == FinetuneSource::kInHand) return finetune_in_hand(cfg, model, ctx);
   const nn::EncoderConfig arch = model->config();
   learn::RenderedPairs::Settings ps;
   ps.num_points = arch.num_points;
@@ -252,7 +359,7 @@ void register_encoder_kinds(JobRegistry* r) {
       run_encoder_eval);
   r->add<EncoderFinetuneConfig>(
       "encoder.finetune",
-      "Fine-tune an encoder checkpoint on rendered clouds; held-out correlation before/after",
+      "Fine-tune an encoder on rendered clouds or in-hand pairs; held-out figures before/after",
       run_encoder_finetune);
 }
 

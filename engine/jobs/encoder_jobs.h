@@ -83,9 +83,45 @@ struct EncoderEvalJobConfig {
   void validate(const std::string& path) const;
 };
 
+/// What encoder.finetune trains on: a rendered dataset's clouds (pairs of two samples of one
+/// object), or fresh in-hand pairs from the simulator (the policy's comparison, fused in-hand
+/// cloud vs goal cloud) with mesh pairs of the encoder's objects mixed in
+/// (engine/jobs/in_hand_pair_source.h).
+enum class FinetuneSource { kRendered, kInHand };
+REORIENT_ENUM_NAMES(FinetuneSource, {FinetuneSource::kRendered, "rendered"},
+                    {FinetuneSource::kInHand, "in_hand"})
+
+struct FinetuneInHandConfig {
+  std::vector<std::string> objects = {"rubiks_cube"};
+  InHandPairsConfig pairs;        ///< states per object and epoch
+  VisionConfig vision;            ///< num_points 0 = the encoder's
+  int in_hand_per_batch = 16;
+  int mesh_per_batch = 16;        ///< mesh pairs of the encoder's objects per step (0 = none)
+  double mesh_occlusion = 0.6;    ///< occlusion probability of the mesh pairs
+  int eval_states = 512;          ///< held-out in-hand states per object (before/after)
+
+  FinetuneInHandConfig() { pairs.states = 256; }
+
+  template <class V>
+  void visit(V& v) {
+    v("objects", objects, "library objects held by the hand", Rule().one_of(object_names()));
+    pairs.visit(v);
+    v("vision", vision, "cameras and sensor (num_points 0 = the encoder's)");
+    v("in_hand_per_batch", in_hand_per_batch, "in-hand pairs per optimiser step", Rule().ge(1));
+    v("mesh_per_batch", mesh_per_batch,
+      "mesh pairs of the encoder's objects per step, against forgetting (0 = none)", Rule().ge(0));
+    v("mesh_occlusion", mesh_occlusion, "occlusion probability of the mesh pairs",
+      Rule().ge(0).le(1));
+    v("eval_states", eval_states, "held-out in-hand states per object for before/after",
+      Rule().ge(8));
+  }
+};
+
 struct EncoderFinetuneConfig {
   std::string checkpoint;
+  FinetuneSource source = FinetuneSource::kRendered;
   std::string dataset;
+  FinetuneInHandConfig in_hand;
   int epochs = 4;
   int pairs_per_epoch = 256;
   int batch_pairs = 8;
@@ -100,10 +136,13 @@ struct EncoderFinetuneConfig {
   void visit(V& v) {
     v("checkpoint", checkpoint, "encoder checkpoint (.pt written by encoder.train)",
       Rule().non_empty());
-    v("dataset", dataset, "rendered_clouds.bin written by dataset.render", Rule().non_empty());
+    v("source", source, "\"rendered\" (a dataset.render file) or \"in_hand\" (simulated pairs)");
+    v("dataset", dataset, "source rendered: rendered_clouds.bin written by dataset.render");
+    v("in_hand", in_hand, "source in_hand: the pairs, mixed mesh pairs and held-out states");
     v("epochs", epochs, "epochs over the training pairs", Rule().ge(1));
-    v("pairs_per_epoch", pairs_per_epoch, "pairs of the same object per epoch", Rule().ge(1));
-    v("batch_pairs", batch_pairs, "pairs per optimiser step", Rule().ge(1));
+    v("pairs_per_epoch", pairs_per_epoch, "source rendered: pairs of the same object per epoch",
+      Rule().ge(1));
+    v("batch_pairs", batch_pairs, "source rendered: pairs per optimiser step", Rule().ge(1));
     v("lr", lr, "Adam learning rate (no weight decay)", Rule().gt(0));
     v("warmup_steps", warmup_steps, "linear warm-up steps before cosine annealing", Rule().ge(0));
     v("holdout_fraction", holdout_fraction, "samples per object held out for evaluation",
@@ -112,6 +151,7 @@ struct EncoderFinetuneConfig {
     v("seed", seed, "random seed");
     v("threads", threads, "torch threads (0 = all cores)", Rule().ge(0));
   }
+  void validate(const std::string& path) const;
 };
 
 void run_encoder_train(const EncoderTrainJobConfig& config, RunContext& ctx);

@@ -12,6 +12,7 @@
 #include "engine/assets/shadow_hand.h"
 #include "engine/jobs/registry.h"
 #include "engine/learn/checkpoint.h"
+#include "engine/learn/frozen_encoder_input.h"
 #include "engine/render/egl_context.h"
 #include "engine/scene/in_hand_pairs.h"
 #include "engine/scene/point_sensor.h"
@@ -252,6 +253,53 @@ TEST(InHandPairs, EncoderEvalReportsTheSmallAngleResolution) {
   EXPECT_EQ(ih["sensor"], "points");
   EXPECT_TRUE(ctx.has_metric("in_hand_rubiks_cube_self_noise"));
   EXPECT_TRUE(fs::exists(ctx.artifacts_dir() / "in_hand.json"));
+}
+
+// encoder.finetune on in-hand pairs: trains on them (with mesh pairs mixed in), reports the
+// held-out in-hand figures before and after, and writes an encoder that lists its objects.
+TEST(InHandPairs, FinetuneOnInHandPairsReportsBeforeAndAfter) {
+  const fs::path dir = fs::temp_directory_path() / "reorient_in_hand_finetune";
+  fs::create_directories(dir);
+  nn::EncoderConfig arch;
+  arch.num_points = 128;
+  arch.stages = {{0.5, 0.3, 16, {6, 16, 32}}, {0.25, 0.8, 16, {35, 64, 64}}};
+  arch.head = {64, 32};
+  arch.embedding_dim = 32;
+  torch::manual_seed(0);
+  nn::PointNet2Encoder model(arch);
+  learn::save_checkpoint(dir / "encoder.pt", *model, nullptr,
+                         json{{"format", "reorient.encoder/1"},
+                              {"encoder", config::to_json(arch)},
+                              {"objects", {"pear"}}});
+  const auto& r = builtin_registry();
+  // The rendered source still needs its dataset.
+  try {
+    r.validate({{"kind", "encoder.finetune"}, {"config", {{"checkpoint", "x.pt"}}}});
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.field(), "config.dataset");
+  }
+  const JobSpec spec = r.validate(
+      {{"kind", "encoder.finetune"},
+       {"config", {{"checkpoint", (dir / "encoder.pt").string()},
+                   {"source", "in_hand"},
+                   {"epochs", 2},
+                   {"threads", 2},
+                   {"in_hand", {{"states", 12}, {"settle_steps", 10}, {"eval_states", 12},
+                                {"in_hand_per_batch", 6}, {"mesh_per_batch", 4}}}}}});
+  test::MemoryContext ctx(dir / "run");
+  r.find("encoder.finetune")->run(spec.config, ctx);
+  EXPECT_EQ(ctx.summary_json["source"], "in_hand");
+  EXPECT_EQ(ctx.summary_json["steps"], 2 * (2 * 12 / 6));
+  for (const char* k : {"in_hand_before", "in_hand_after"})
+    EXPECT_TRUE(ctx.summary_json[k]["rubiks_cube"]["pearson"].is_number()) << k;
+  EXPECT_EQ(ctx.series("heldout_rubiks_cube_auc").size(), 2u);
+  const json meta = learn::read_checkpoint_meta(ctx.artifacts_dir() / "encoder.pt");
+  EXPECT_EQ(meta["objects"], json({"pear", "rubiks_cube"}));
+  EXPECT_EQ(meta["finetuned_from"], (dir / "encoder.pt").string());
+  // The weights moved.
+  const nn::PointNet2Encoder tuned = learn::load_encoder(ctx.artifacts_dir() / "encoder.pt");
+  EXPECT_NE(learn::encoder_fingerprint(tuned), learn::encoder_fingerprint(model));
 }
 
 TEST(VisionObserver, RejectsAnUnresolvedPointCount) {
