@@ -5,18 +5,18 @@ namespace reorient {
 SimVecEnv::SimVecEnv(const EnvPoolConfig& config, const std::string& path)
     : pool_(config, path) {}
 
-learn::VecEnvSpec SimVecEnv::spec() const {
+learn::VecEnvSpec pool_spec(const EnvPool& pool) {
   learn::VecEnvSpec s;
-  s.num_envs = pool_.num_envs();
-  s.num_actions = pool_.num_actions();
-  s.actor_dim = pool_.actor_layout().size();
-  s.critic_dim = pool_.critic_layout().size();
-  s.actor_layout = pool_.actor_layout().name;
-  s.critic_layout = pool_.critic_layout().name;
+  s.num_envs = pool.num_envs();
+  s.num_actions = pool.num_actions();
+  s.actor_dim = pool.actor_layout().size();
+  s.critic_dim = pool.critic_layout().size();
+  s.actor_layout = pool.actor_layout().name;
+  s.critic_layout = pool.critic_layout().name;
   return s;
 }
 
-learn::VecStep SimVecEnv::convert(PoolStep&& s) const {
+learn::VecStep to_vec_step(PoolStep&& s) {
   learn::VecStep out;
   out.actor_obs = std::move(s.actor_obs);
   out.critic_obs = std::move(s.critic_obs);
@@ -27,10 +27,12 @@ learn::VecStep SimVecEnv::convert(PoolStep&& s) const {
   return out;
 }
 
-learn::VecStep SimVecEnv::reset() { return convert(pool_.reset()); }
+learn::VecEnvSpec SimVecEnv::spec() const { return pool_spec(pool_); }
+
+learn::VecStep SimVecEnv::reset() { return to_vec_step(pool_.reset()); }
 
 learn::VecStep SimVecEnv::step(const torch::Tensor& actions) {
-  return convert(pool_.step(actions));
+  return to_vec_step(pool_.step(actions));
 }
 
 }  // namespace reorient

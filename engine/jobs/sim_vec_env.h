@@ -13,6 +13,11 @@
 
 namespace reorient {
 
+/// The spec of a pool's envs (actor layout as configured, the 190-dim critic).
+learn::VecEnvSpec pool_spec(const EnvPool& pool);
+/// A pool step as a VecStep (tensors moved; VecStep::clouds left empty).
+learn::VecStep to_vec_step(PoolStep&& step);
+
 class SimVecEnv : public learn::VecEnv {
  public:
   /// Throws ConfigError naming the field under `path`.
@@ -26,7 +31,6 @@ class SimVecEnv : public learn::VecEnv {
   const EnvPool& pool() const { return pool_; }
 
  private:
-  learn::VecStep convert(PoolStep&& s) const;
   EnvPool pool_;
 };
 

@@ -2,6 +2,7 @@
 
 #include "engine/core/error.h"
 #include "engine/core/timer.h"
+#include "engine/jobs/sim_vec_env.h"
 
 namespace reorient {
 namespace {
@@ -25,16 +26,7 @@ VisionVecEnv::VisionVecEnv(const EnvPoolConfig& env, const VisionConfig& vision,
   for (int i = 0; i < pool_.num_envs(); ++i) envs_.push_back(&pool_.env(i));
 }
 
-learn::VecEnvSpec VisionVecEnv::spec() const {
-  learn::VecEnvSpec s;
-  s.num_envs = pool_.num_envs();
-  s.num_actions = pool_.num_actions();
-  s.actor_dim = pool_.actor_layout().size();
-  s.critic_dim = pool_.critic_layout().size();
-  s.actor_layout = pool_.actor_layout().name;
-  s.critic_layout = pool_.critic_layout().name;
-  return s;
-}
+learn::VecEnvSpec VisionVecEnv::spec() const { return pool_spec(pool_); }
 
 learn::VecStep VisionVecEnv::finish(PoolStep&& s, double physics_s) {
   Stopwatch sw;
@@ -44,13 +36,7 @@ learn::VecStep VisionVecEnv::finish(PoolStep&& s, double physics_s) {
   timers_.vision += sw.seconds();
   timers_.physics += physics_s;
   ++timers_.steps;
-  learn::VecStep out;
-  out.actor_obs = std::move(s.actor_obs);
-  out.critic_obs = std::move(s.critic_obs);
-  out.reward = std::move(s.reward);
-  out.terminated = std::move(s.terminated);
-  out.truncated = std::move(s.truncated);
-  out.finished = std::move(s.finished);
+  learn::VecStep out = to_vec_step(std::move(s));
   out.clouds.current = last_.current;
   out.clouds.current_mask = last_.current_mask;
   out.clouds.current_centroid = last_.current_centroid;

@@ -65,6 +65,16 @@ double mean_nearest(const PointCloud& a, const PointCloud& b) {
   return a.size() ? s / a.size() : 0.0;
 }
 
+/// A small encoder that is quick to run on 128 points.
+nn::EncoderConfig tiny_arch() {
+  nn::EncoderConfig arch;
+  arch.num_points = 128;
+  arch.stages = {{0.5, 0.3, 16, {6, 16, 32}}, {0.25, 0.8, 16, {35, 64, 64}}};
+  arch.head = {64, 32};
+  arch.embedding_dim = 32;
+  return arch;
+}
+
 bool egl_available() {
   try {
     render::EglContext::create();
@@ -226,11 +236,7 @@ TEST(InHandPairs, StatesInTheHandWithGoalsAtTheirDrawnAngles) {
 TEST(InHandPairs, EncoderEvalReportsTheSmallAngleResolution) {
   const fs::path dir = fs::temp_directory_path() / "reorient_in_hand_eval";
   fs::create_directories(dir);
-  nn::EncoderConfig arch;
-  arch.num_points = 128;
-  arch.stages = {{0.5, 0.3, 16, {6, 16, 32}}, {0.25, 0.8, 16, {35, 64, 64}}};
-  arch.head = {64, 32};
-  arch.embedding_dim = 32;
+  const nn::EncoderConfig arch = tiny_arch();
   torch::manual_seed(0);
   nn::PointNet2Encoder model(arch);
   learn::save_checkpoint(dir / "encoder.pt", *model, nullptr,
@@ -260,11 +266,7 @@ TEST(InHandPairs, EncoderEvalReportsTheSmallAngleResolution) {
 TEST(InHandPairs, FinetuneOnInHandPairsReportsBeforeAndAfter) {
   const fs::path dir = fs::temp_directory_path() / "reorient_in_hand_finetune";
   fs::create_directories(dir);
-  nn::EncoderConfig arch;
-  arch.num_points = 128;
-  arch.stages = {{0.5, 0.3, 16, {6, 16, 32}}, {0.25, 0.8, 16, {35, 64, 64}}};
-  arch.head = {64, 32};
-  arch.embedding_dim = 32;
+  const nn::EncoderConfig arch = tiny_arch();
   torch::manual_seed(0);
   nn::PointNet2Encoder model(arch);
   learn::save_checkpoint(dir / "encoder.pt", *model, nullptr,
