@@ -317,6 +317,31 @@ TEST(PolicyJobs, OursTrainsFromCloudsAndEvaluates) {
   EXPECT_GE(current, 1);
   EXPECT_EQ(current, goal);
 
+  // The same checkpoint evaluated on rendered clouds (EGL), when this machine has it.
+  MemoryContext rctx(root / "eval_render");
+  bool rendered = true;
+  try {
+    r.find("policy.eval")->run(
+        r.validate({{"kind", "policy.eval"},
+                    {"config", {{"checkpoint", ckpt.string()},
+                                {"trials", 2},
+                                {"vision", {{"sensor", "render"}}},
+                                {"env", {{"actor_layout", "proprio"},
+                                         {"task", {{"episode_length", 10}}}}},
+                                {"frame_every", 5},
+                                {"video_trials", 0}}}})
+            .config,
+        rctx);
+  } catch (const RunError& e) {
+    rendered = false;
+    EXPECT_NE(std::string(e.what()).find("needs EGL"), std::string::npos) << e.what();
+  }
+  if (rendered) {
+    EXPECT_EQ(rctx.summary_json["sensor"], "render");
+    EXPECT_EQ(rctx.summary_json["objects"][0]["trials"], 2);
+    EXPECT_FALSE(rctx.series("latent_distance").empty());
+  }
+
   // Evaluated with another encoder of the same architecture: refused, naming both files.
   const fs::path other = root / "other.pt";
   {
