@@ -13,6 +13,7 @@
 #include "engine/core/error.h"
 #include "engine/core/fs.h"
 #include "engine/core/timer.h"
+#include "engine/jobs/policy_env.h"
 #include "engine/jobs/registry.h"
 #include "engine/jobs/sim_vec_env.h"
 #include "engine/jobs/vision_vec_env.h"
@@ -55,68 +56,6 @@ void add_preset_kind(JobRegistry* r, const std::string& name, const std::string&
     run(config::parse<C>(resolve_with_preset<C>(j), "config"), ctx);
   };
   r->add_kind(std::move(k));
-}
-
-/// The frozen encoder of a point-cloud policy, checked before anything runs: the file exists and
-/// is an encoder; the task's object is one it was trained on (when it records its objects);
-/// `vision->num_points` is resolved to (or must equal) its point count.
-nn::PointNet2Encoder load_frozen_encoder(const std::string& path, const std::string& field,
-                                         const std::string& object, VisionConfig* vision,
-                                         const std::string& vision_field, RunContext& ctx) {
-  if (path.empty()) throw ConfigError(field, "method 'ours' needs an encoder checkpoint");
-  if (!std::filesystem::is_regular_file(path))
-    throw RunError(field + ": the encoder checkpoint '" + path + "' does not exist");
-  nn::PointNet2Encoder enc = learn::load_encoder(path);
-  const json meta = learn::read_checkpoint_meta(path);
-  if (meta.contains("objects") && meta["objects"].is_array()) {
-    const auto& objs = meta["objects"];
-    if (std::find(objs.begin(), objs.end(), object) == objs.end())
-      throw RunError("encoder checkpoint '" + path + "' was trained on " + objs.dump() +
-                     ", not on the task's object '" + object + "'");
-  } else {
-    ctx.log("warning: encoder checkpoint '" + path +
-            "' records no object set; the task's object '" + object + "' is not checked");
-  }
-  const auto& ec = enc->config();
-  if (ec.in_channels != 6)
-    throw RunError("encoder checkpoint '" + path + "' reads " + std::to_string(ec.in_channels) +
-                   " channels per point; the cameras give 6 (xyz rgb)");
-  if (vision->num_points == 0) {
-    vision->num_points = ec.num_points;
-  } else if (vision->num_points != ec.num_points) {
-    throw RunError(vision_field + ".num_points is " + std::to_string(vision->num_points) +
-                   " but encoder checkpoint '" + path + "' reads " +
-                   std::to_string(ec.num_points) + " points per cloud");
-  }
-  return enc;
-}
-
-/// The env and the actor input of a method.
-struct PolicyEnv {
-  std::unique_ptr<SimVecEnv> sim;
-  std::unique_ptr<VisionVecEnv> vision;
-  std::unique_ptr<learn::ActorInput> input;
-  learn::FrozenEncoderActorInput* ours = nullptr;
-
-  learn::VecEnv& env() { return sim ? static_cast<learn::VecEnv&>(*sim) : *vision; }
-  EnvPool& pool() { return sim ? sim->pool() : vision->pool(); }
-};
-
-PolicyEnv make_policy_env(PolicyMethod method, const EnvPoolConfig& env_cfg,
-                          const VisionConfig& vision, const nn::PointNet2Encoder& encoder,
-                          const std::string& encoder_path, const std::string& path) {
-  PolicyEnv p;
-  if (method == PolicyMethod::kTeacher) {
-    p.sim = std::make_unique<SimVecEnv>(env_cfg, path);
-    p.input = std::make_unique<learn::IdentityActorInput>(p.sim->spec(), "teacher");
-  } else {
-    p.vision = std::make_unique<VisionVecEnv>(env_cfg, vision, path, "config.vision");
-    auto in = std::make_unique<learn::FrozenEncoderActorInput>(p.vision->spec(), encoder,
-                                                               encoder_path);
-    p.ours = in.get();
-    p.input = std::move(in);
-  }
-  return p;
 }
 
 }  // namespace
@@ -213,39 +152,13 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
   nn::set_torch_threads(cfg.torch_threads);
   json meta;
   learn::ActorCritic model = learn::load_policy(cfg.checkpoint, &meta);
-  // The method from the header: "identity" (the teacher) or "ours" with its encoder.
-  const std::string input_name = meta.value("actor_input", std::string("identity"));
-  PolicyMethod method = PolicyMethod::kTeacher;
-  VisionConfig vision = cfg.vision;
-  nn::PointNet2Encoder encoder{nullptr};
-  std::string encoder_path;
-  if (input_name == "ours") {
-    method = PolicyMethod::kOurs;
-    const json ic = meta.value("actor_input_config", json::object());
-    encoder_path = cfg.encoder.checkpoint.empty() ? ic.value("encoder_checkpoint", std::string())
-                                                  : cfg.encoder.checkpoint;
-    encoder = load_frozen_encoder(encoder_path, "config.encoder.checkpoint", cfg.objects[0],
-                                  &vision, "config.vision", ctx);
-    for (std::size_t oi = 1; oi < cfg.objects.size(); ++oi) {
-      VisionConfig v = vision;
-      load_frozen_encoder(encoder_path, "config.encoder.checkpoint", cfg.objects[oi], &v,
-                          "config.vision", ctx);
-    }
-    if (ic.contains("encoder") && ic["encoder"] != config::to_json(encoder->config()))
-      throw RunError("encoder checkpoint '" + encoder_path +
-                     "' has another architecture than the encoder policy '" + cfg.checkpoint +
-                     "' was trained with (" + ic["encoder"].dump() + ")");
-    if (ic.contains("encoder_fingerprint") &&
-        ic["encoder_fingerprint"] != learn::encoder_fingerprint(encoder))
-      throw RunError("encoder checkpoint '" + encoder_path +
-                     "' has other weights than the encoder policy '" + cfg.checkpoint +
-                     "' was trained with (fingerprint " + ic["encoder_fingerprint"].dump() +
-                     " vs " + learn::encoder_fingerprint(encoder).dump() + ")");
-    ctx.log("policy method ours: encoder " + encoder_path);
-  } else if (input_name != "identity") {
-    throw RunError("checkpoint " + cfg.checkpoint + " has actor input '" + input_name +
-                   "', which policy.eval cannot build");
-  }
+  // The method from the header, with the encoder it was trained with.
+  PolicyInputs inputs =
+      policy_inputs_of(meta, cfg.checkpoint, cfg.encoder.checkpoint, cfg.vision, cfg.objects, ctx);
+  const PolicyMethod method = inputs.method;
+  const VisionConfig& vision = inputs.vision;
+  nn::PointNet2Encoder& encoder = inputs.encoder;
+  const std::string& encoder_path = inputs.encoder_path;
   json results = json::array();
   std::int64_t vision_step = 0;  // x of latent_distance / geodesic_distance, over the objects
   std::ostringstream csv;

@@ -40,6 +40,7 @@
 #include "engine/scene/sim_viewer.h"
 #include "engine/learn/classic_control.h"
 #include "engine/learn/ppo_config.h"
+#include "engine/jobs/policy_env.h"
 #include "engine/scene/vision_observer.h"
 #include "engine/sim/env_pool.h"
 
@@ -63,11 +64,6 @@ struct PolicyTrainEvalConfig {
     v("seed", seed, "seed of the evaluation environments", Rule().ge(0));
   }
 };
-
-/// What the actor of a policy reads. "teacher": the privileged 154-dim teacher layout; "ours":
-/// proprioception + frozen embeddings of the current and goal clouds + their centroids.
-enum class PolicyMethod { kTeacher, kOurs };
-REORIENT_ENUM_NAMES(PolicyMethod, {PolicyMethod::kTeacher, "teacher"}, {PolicyMethod::kOurs, "ours"})
 
 /// The frozen encoder of the point-cloud methods.
 struct PolicyEncoderConfig {
