@@ -1,7 +1,6 @@
 #include "engine/scene/in_hand_pairs.h"
 
 #include <cmath>
-#include <functional>
 
 #include "engine/core/numbers.h"
 #include "engine/geometry/so3.h"

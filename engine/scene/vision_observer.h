@@ -115,7 +115,6 @@ class VisionObserver {
   std::vector<std::int64_t> version_;
   std::vector<PointCloud> goal_cloud_;
   std::vector<Eigen::Vector3f> goal_centroid_;
-  bool has_goal_ = false;
   VisionTimers timers_;
 };
 
