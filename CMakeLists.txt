@@ -46,6 +46,12 @@ reorient_module(geometry DEPS reorient_core)
 reorient_module(assets DEPS reorient_geometry reorient_plot ${OpenCV_LIBS})
 reorient_module(plot DEPS reorient_core ${OpenCV_LIBS})
 reorient_module(nn DEPS reorient_geometry ${TORCH_LIBRARIES})
+# The per-cloud kernels (engine/nn/cloud_kernels.h) are built once per ISA path inside the file;
+# FPS and ball query must round their distances as the scalar reference does (no FMA
+# contraction). -Wno-psabi: the vector types of the AVX paths in the baseline's ABI (the bodies
+# are always inlined, so no call crosses it).
+set_source_files_properties(engine/nn/cloud_kernels_points.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi")
+set_source_files_properties(engine/nn/cloud_kernels_mlp.cpp PROPERTIES COMPILE_OPTIONS "-Wno-psabi")
 reorient_module(render DEPS reorient_assets reorient_plot ${REORIENT_EGL_LIB} ${REORIENT_GLES_LIB})
 reorient_module(sim DEPS reorient_assets ${REORIENT_BULLET_LIBS} ${TORCH_LIBRARIES})
 get_target_property(_sim_type reorient_sim TYPE)

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/nn/isa.h"
 #include "engine/nn/pointnet2_kernels.h"
 
 namespace reorient::nn {
@@ -65,6 +66,13 @@ std::vector<int64_t> ball_reference(const T* pts, int64_t n, const T* centre, do
   return out;
 }
 
+// Forces an ISA path of the kernels (isa.h) for a scope, restoring the one before.
+struct ForcedIsa {
+  explicit ForcedIsa(Isa isa) : previous(active_isa()) { force_isa(isa); }
+  ~ForcedIsa() { force_isa(previous); }
+  Isa previous;
+};
+
 std::vector<int64_t> row(const torch::Tensor& t) {
   const torch::Tensor c = t.contiguous();
   return {c.data_ptr<int64_t>(), c.data_ptr<int64_t>() + c.numel()};
@@ -75,7 +83,11 @@ torch::Tensor cloud(std::vector<float> xyz) {
   return torch::tensor(xyz).view({1, n, 3});
 }
 
-TEST(FarthestPointSample, MatchesBruteForceFloatAndDouble) {
+// Every ISA path the CPU runs (baseline, AVX2, AVX-512) returns the reference's indices.
+TEST(FarthestPointSample, MatchesBruteForceFloatAndDoubleOnEveryIsaPath) {
+  for (Isa isa : available_isas()) {
+  SCOPED_TRACE(isa_name(isa));
+  ForcedIsa forced(isa);
   torch::manual_seed(1);
   for (auto dtype : {torch::kFloat, torch::kDouble}) {
     const torch::Tensor xyz = torch::randn({3, 200, 3}, dtype);
@@ -89,6 +101,7 @@ TEST(FarthestPointSample, MatchesBruteForceFloatAndDouble) {
                                 : fps_reference(c.data_ptr<double>(), 200, 50, 0);
       EXPECT_EQ(row(idx[b]), expected) << "cloud " << b;
     }
+  }
   }
 }
 
@@ -182,7 +195,10 @@ TEST(BallQuery, HandMadeCases) {
   EXPECT_EQ(row(ball_query(xyz, far, 0.1, 2)), (std::vector<int64_t>{3, 3}));
 }
 
-TEST(BallQuery, MatchesBruteForce) {
+TEST(BallQuery, MatchesBruteForceOnEveryIsaPath) {
+  for (Isa isa : available_isas()) {
+  SCOPED_TRACE(isa_name(isa));
+  ForcedIsa forced(isa);
   torch::manual_seed(4);
   for (auto dtype : {torch::kFloat, torch::kDouble}) {
     const torch::Tensor xyz = torch::rand({2, 300, 3}, dtype);
@@ -205,6 +221,7 @@ TEST(BallQuery, MatchesBruteForce) {
         }
       }
     }
+  }
   }
 }
 
