@@ -36,11 +36,8 @@ std::unique_ptr<EncoderEmbedder> EncoderEmbedder::untrained(Preset preset,
 torch::Tensor EncoderEmbedder::embed(const torch::Tensor& clouds, const std::vector<so3::Quat>&) {
   torch::NoGradGuard no_grad;
   model_->eval();
-  std::vector<torch::Tensor> out;
-  const std::int64_t b = clouds.size(0);
-  for (std::int64_t s = 0; s < b; s += batch_size_)
-    out.push_back(model_->forward(clouds.slice(0, s, std::min(b, s + batch_size_))));
-  return torch::cat(out).to(torch::kFloat32).contiguous();
+  if (clouds.size(0) == 0) return torch::empty({0, model_->config().embedding_dim});
+  return nn::embed_clouds(model_, clouds, batch_size_).to(torch::kFloat32).contiguous();
 }
 
 torch::Tensor AnalyticEmbedder::embed(const torch::Tensor& clouds,

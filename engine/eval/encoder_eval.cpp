@@ -184,13 +184,6 @@ double roc_auc(const std::vector<double>& positives, const std::vector<double>& 
 
 namespace {
 
-torch::Tensor encode_all(nn::PointNet2Encoder& model, const torch::Tensor& clouds, int batch) {
-  std::vector<torch::Tensor> parts;
-  for (std::int64_t b = 0; b < clouds.size(0); b += batch)
-    parts.push_back(model->forward(clouds.slice(0, b, std::min<std::int64_t>(clouds.size(0), b + batch))));
-  return parts.empty() ? torch::empty({0}) : torch::cat(parts);
-}
-
 std::vector<double> to_vector(const torch::Tensor& t) {
   const auto c = t.to(torch::kFloat64).contiguous();
   return std::vector<double>(c.data_ptr<double>(), c.data_ptr<double>() + c.numel());
@@ -207,10 +200,10 @@ InHandResolution in_hand_resolution(nn::PointNet2Encoder& model, const torch::Te
   if (r.pairs < 2) return r;
   torch::NoGradGuard no_grad;
   model->eval();
-  const torch::Tensor z1 = encode_all(model, current, batch_size);
-  const torch::Tensor z2 = encode_all(model, current2, batch_size);
-  const torch::Tensor zg = encode_all(model, goal, batch_size);
-  const torch::Tensor z0 = encode_all(model, goal_same, batch_size);
+  const torch::Tensor z1 = nn::embed_clouds(model, current, batch_size);
+  const torch::Tensor z2 = nn::embed_clouds(model, current2, batch_size);
+  const torch::Tensor zg = nn::embed_clouds(model, goal, batch_size);
+  const torch::Tensor z0 = nn::embed_clouds(model, goal_same, batch_size);
   const std::vector<double> d = to_vector((z2 - zg).norm(2, 1));
   const std::vector<double> a = to_vector(angle);
   r.pearson = stats::pearson(d, a);

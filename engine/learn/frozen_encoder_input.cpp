@@ -3,22 +3,6 @@
 #include "engine/core/error.h"
 
 namespace reorient::learn {
-namespace {
-
-/// The encoder over a batch in chunks: per cloud, its inference is cheapest at a few dozen
-/// clouds per forward (measured with `reorient bench vision`; larger batches leave the caches).
-torch::Tensor encode(nn::PointNet2Encoder& enc, const torch::Tensor& clouds) {
-  constexpr std::int64_t kChunk = 32;
-  const std::int64_t n = clouds.size(0);
-  if (n <= kChunk) return enc->forward(clouds);
-  std::vector<torch::Tensor> parts;
-  for (std::int64_t b = 0; b < n; b += kChunk)
-    parts.push_back(enc->forward(clouds.slice(0, b, std::min(n, b + kChunk))));
-  return torch::cat(parts);
-}
-
-}  // namespace
-
 FrozenEncoderActorInput::FrozenEncoderActorInput(const VecEnvSpec& spec,
                                                  nn::PointNet2Encoder encoder,
                                                  std::string encoder_path)
@@ -67,7 +51,7 @@ torch::Tensor FrozenEncoderActorInput::features(const VecStep& step) {
   if (!step.actor_obs.defined() || step.actor_obs.size(1) != layout_.proprio)
     throw RunError("proprio observation has the wrong width for method 'ours'");
   torch::NoGradGuard no_grad;
-  const torch::Tensor z_cur = encode(encoder_, c.current.to(torch::kFloat32));
+  const torch::Tensor z_cur = nn::embed_clouds(encoder_, c.current.to(torch::kFloat32));
   // Goal embeddings: only the envs whose goal changed since they were encoded.
   const auto ver = c.goal_version.to(torch::kInt64).contiguous();
   const std::int64_t* v = ver.data_ptr<std::int64_t>();
@@ -76,7 +60,7 @@ torch::Tensor FrozenEncoderActorInput::features(const VecStep& step) {
     if (v[e] != goal_version_[e]) changed.push_back(e);
   if (!changed.empty()) {
     const torch::Tensor idx = torch::tensor(changed, torch::kInt64);
-    const torch::Tensor z = encode(encoder_, c.goal.index_select(0, idx).to(torch::kFloat32));
+    const torch::Tensor z = nn::embed_clouds(encoder_, c.goal.index_select(0, idx).to(torch::kFloat32));
     goal_z_.index_copy_(0, idx, z);
     for (std::int64_t e : changed) goal_version_[e] = v[e];
     goals_encoded_ += static_cast<long>(changed.size());

@@ -241,7 +241,31 @@ PointNet2EncoderImpl::PointNet2EncoderImpl(EncoderConfig config, const std::stri
   register_module("head", head_);
 }
 
+EncoderInference& PointNet2EncoderImpl::inference() {
+  std::vector<std::pair<const void*, std::uint32_t>> key;
+  for (const torch::Tensor& t : parameters()) key.emplace_back(t.data_ptr(), t._version());
+  for (const torch::Tensor& t : buffers()) key.emplace_back(t.data_ptr(), t._version());
+  if (!inference_ || key != inference_key_) {
+    inference_ = std::make_unique<EncoderInference>(*this);
+    inference_key_ = std::move(key);
+  }
+  return *inference_;
+}
+
 torch::Tensor PointNet2EncoderImpl::forward(const torch::Tensor& points) {
+  if (fast_inference_ && !is_training() && !at::GradMode::is_enabled() &&
+      EncoderInference::accepts(points)) {
+    TORCH_CHECK(points.dim() == 3 && points.size(1) == config_.num_points &&
+                    points.size(2) == config_.in_channels,
+                "PointNet2Encoder: expected points (B, ", config_.num_points, ", ",
+                config_.in_channels, "), got ", points.sizes());
+    std::lock_guard<std::mutex> lock(inference_mutex_);
+    return inference().embed(points);
+  }
+  return forward_composed(points);
+}
+
+torch::Tensor PointNet2EncoderImpl::forward_composed(const torch::Tensor& points) {
   TORCH_CHECK(points.defined() && points.dim() == 3 && points.size(1) == config_.num_points &&
                   points.size(2) == config_.in_channels,
               "PointNet2Encoder: expected points (B, ", config_.num_points, ", ",
@@ -255,6 +279,18 @@ torch::Tensor PointNet2EncoderImpl::forward(const torch::Tensor& points) {
   const torch::Tensor global =
       config_.pooling == Pooling::kMax ? features.amax(1) : features.mean(1);
   return head_->forward(global);
+}
+
+torch::Tensor embed_clouds(PointNet2Encoder& encoder, const torch::Tensor& clouds,
+                           std::int64_t chunk) {
+  TORCH_CHECK(chunk >= 1, "embed_clouds: chunk must be >= 1, got ", chunk);
+  torch::NoGradGuard no_grad;
+  const std::int64_t n = clouds.size(0);
+  if (n <= chunk) return encoder->forward(clouds);
+  std::vector<torch::Tensor> parts;
+  for (std::int64_t b = 0; b < n; b += chunk)
+    parts.push_back(encoder->forward(clouds.slice(0, b, std::min(n, b + chunk))));
+  return torch::cat(parts);
 }
 
 }  // namespace reorient::nn

@@ -55,12 +55,15 @@
 #include <torch/torch.h>
 
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "engine/core/config.h"
 #include "engine/core/preset.h"
+#include "engine/nn/encoder_inference.h"
 
 namespace reorient::nn {
 
@@ -159,6 +162,8 @@ class SetAbstractionImpl : public torch::nn::Module {
                                                   const torch::Tensor& features);
 
   const SetAbstractionConfig& config() const { return config_; }
+  /// [Linear, (BatchNorm1d), ReLU] per layer (read by EncoderInference).
+  const torch::nn::Sequential& mlp() const { return mlp_; }
 
  private:
   SetAbstractionConfig config_;
@@ -172,16 +177,40 @@ class PointNet2EncoderImpl : public torch::nn::Module {
   explicit PointNet2EncoderImpl(EncoderConfig config = {},
                                 const std::string& path = "config.encoder");
 
-  /// points (B, num_points, in_channels), xyz first -> embeddings (B, embedding_dim).
+  /// points (B, num_points, in_channels), xyz first -> embeddings (B, embedding_dim). In eval
+  /// mode without grad, for float32 CPU input, through EncoderInference (encoder_inference.h);
+  /// otherwise forward_composed.
   torch::Tensor forward(const torch::Tensor& points);
 
+  /// The network composed of ATen ops and the fused kernels, differentiable, in either mode.
+  torch::Tensor forward_composed(const torch::Tensor& points);
+
+  /// false: forward always composes (the reference for tests and benchmarks). Default true.
+  void set_fast_inference(bool on) { fast_inference_ = on; }
+
   const EncoderConfig& config() const { return config_; }
+  const std::vector<SetAbstraction>& stages() const { return stages_; }
+  const torch::nn::Sequential& head() const { return head_; }
 
  private:
+  /// The inference engine for the current parameters and buffers, refolded when one of them
+  /// was replaced or modified in place since the last call (tensor version counters).
+  EncoderInference& inference();
+
   EncoderConfig config_;
   std::vector<SetAbstraction> stages_;
   torch::nn::Sequential head_{nullptr};
+  bool fast_inference_ = true;
+  std::mutex inference_mutex_;
+  std::unique_ptr<EncoderInference> inference_;
+  std::vector<std::pair<const void*, std::uint32_t>> inference_key_;
 };
 TORCH_MODULE(PointNet2Encoder);
+
+/// Embeddings (B, D) of clouds (B, N, C) without autograd, at most `chunk` clouds per forward
+/// (which bounds the composed path's memory; the inference engine streams cloud by cloud
+/// anyway). The encoder's mode is the caller's: eval() for a frozen encoder.
+torch::Tensor embed_clouds(PointNet2Encoder& encoder, const torch::Tensor& clouds,
+                           std::int64_t chunk = 256);
 
 }  // namespace reorient::nn
