@@ -19,14 +19,17 @@ const std::vector<Benchmark>& all() {
        "  object (this is what each training pair costs on the data side).",
        bench_sample},
       {"encoder",
-       "reorient bench encoder [--presets small,paper] [--batches 1,2,4,...] [--seconds 1]\n"
-       "                      [--modes train,infer] [--repeats 3] [--no-baseline]\n"
-       "  PointNet++ encoder training and inference clouds/s per preset and batch size, the\n"
-       "  achieved GFLOP/s (counted in the reference's order) against the machine's sgemm rate\n"
-       "  (OpenBLAS on every core), and the pure-PyTorch baseline\n"
-       "  (bench/encoder_baseline.py) with stock and tuned malloc, timed in turn for --repeats\n"
-       "  rounds, each side keeping its fastest. REORIENT_STOCK_MALLOC=1 runs the C++ side with\n"
-       "  stock malloc too.",
+       "reorient bench encoder [--presets small,paper] [--batches 1,16,64,...] [--seconds 1]\n"
+       "                      [--modes train,infer] [--repeats 3] [--baselines linear,conv]\n"
+       "                      [--no-baseline]\n"
+       "  PointNet++ encoder training and inference clouds/s per preset and batch size (inference\n"
+       "  through the engine and, beside it, the composed ATen path), the achieved GFLOP/s (counted\n"
+       "  in the reference's order) against the roofline (the better of OpenBLAS sgemm and oneDNN\n"
+       "  on every core), and the pure-PyTorch baselines (bench/encoder_baseline.py: linear rows,\n"
+       "  conv = 1x1 Conv2d on channels-last tensors through oneDNN) with tuned malloc, timed in\n"
+       "  turn for --repeats rounds, each keeping its fastest; speedups against the best baseline.\n"
+       "  REORIENT_STOCK_MALLOC=1 runs the C++ side with stock malloc; REORIENT_ISA=avx2|baseline\n"
+       "  runs the hand-written kernels on a lower instruction set.\n",
        bench_encoder},
       {"tsne", "reorient bench tsne [--n 5000] [--dims 128]: t-SNE seconds, KL", bench_tsne},
       {"render", "reorient bench render [--envs 1,16,64,256] [--seconds 1] [--points 1024] [--objects a,b (default: all)]\n                     [--lod M (sensor level of detail, m; default 5e-4, 0 = full meshes)]\n                     [--scene primitives|hand (objects held by the simulated hand; adds the\n                      physics cost of a policy step and the render/physics ratio)]\n  fused clouds/s (3 RGB-D cameras 128x128 per env), draw/read-back/unproject/resample split", bench_render},

@@ -4,9 +4,14 @@ side of the weight-interop check.
 
 It implements the same network as engine/nn/encoder.h with the vectorised FPS and ball query of
 the common PyTorch port of PointNet++ (a Python loop over the M centres for FPS, masked sort
-for ball query), and uses the same parameter names, so the state_dict that reorient exports
-(`encoder_state_dict.pt`, torch::pickle_save of a dict of tensors) loads with
-`model.load_state_dict(torch.load(path))`.
+for ball query), in two variants of the shared MLPs:
+  linear  nn.Linear + BatchNorm1d on the (B*M*K, C) rows, with the same parameter names as
+          reorient, so the state_dict that reorient exports (`encoder_state_dict.pt`,
+          torch::pickle_save of a dict of tensors) loads with model.load_state_dict(...);
+  conv    the usual way of PyTorch PointNet++ code: 1x1 nn.Conv2d + BatchNorm2d on a
+          channels-last (B, C, M, K) tensor, which runs on oneDNN (AVX-512 where the CPU has it);
+          the stronger baseline on this machine (`reorient bench encoder` reports the best).
+Inference runs under torch.inference_mode().
 
 Usage:
   encoder_baseline.py check --arch ARCH.json --state SD.pt --input X.pt --output Z.pt
@@ -59,24 +64,28 @@ def farthest_point_sample(xyz, m):
 
 
 def ball_query(xyz, centres, radius, k):
-    """First k points in index order with d^2 < r^2, padded with the first one found."""
+    """First k points in index order with d^2 < r^2, padded with the first one found.
+
+    Each inside point's rank among the inside points of its ball is a cumulative sum of the
+    mask, and the first k are scattered to their slots: O(N) per centre, no sort."""
     b, n, _ = xyz.shape
     m = centres.shape[1]
     d2 = ((centres.unsqueeze(2) - xyz.unsqueeze(1)) ** 2).sum(-1)  # (B, M, N)
     r2 = torch.tensor(radius * radius, dtype=xyz.dtype)
-    idx = torch.arange(n).view(1, 1, n).expand(b, m, n).clone()
-    idx[d2 >= r2] = n
-    idx = idx.sort(-1).values[:, :, :k]
-    first = idx[:, :, :1].expand(-1, -1, idx.shape[2])
+    inside = d2 < r2
+    rank = inside.long().cumsum(-1) - 1
+    slot = torch.where(inside & (rank < k), rank, torch.full_like(rank, k))  # slot k: discarded
+    idx = torch.full((b, m, k + 1), n, dtype=torch.long)
+    idx.scatter_(2, slot, torch.arange(n).view(1, 1, n).expand(b, m, n))
+    idx = idx[:, :, :k]
+    first = idx[:, :, :1].expand(-1, -1, k)
     idx = torch.where(idx == n, first, idx)
     # A centre with nothing inside gets its nearest point (reorient's rule; never happens for
     # centres drawn from the cloud itself).
     empty = idx == n
     if empty.any():
-        nearest = d2.argmin(-1, keepdim=True).expand(-1, -1, idx.shape[2])
+        nearest = d2.argmin(-1, keepdim=True).expand(-1, -1, k)
         idx = torch.where(empty, nearest, idx)
-    if idx.shape[2] < k:
-        idx = torch.cat([idx, idx[:, :, :1].expand(-1, -1, k - idx.shape[2])], 2)
     return idx
 
 
@@ -88,15 +97,19 @@ def gather(values, idx):
 
 
 class SetAbstraction(nn.Module):
-    def __init__(self, stage, batch_norm):
+    def __init__(self, stage, batch_norm, variant="linear"):
         super().__init__()
         self.ratio, self.radius, self.k = stage["ratio"], stage["radius"], stage["max_neighbours"]
+        self.conv = variant == "conv"
         layers = []
         widths = stage["mlp"]
         for i in range(len(widths) - 1):
-            layers.append(nn.Linear(widths[i], widths[i + 1], bias=not batch_norm))
+            if self.conv:
+                layers.append(nn.Conv2d(widths[i], widths[i + 1], 1, bias=not batch_norm))
+            else:
+                layers.append(nn.Linear(widths[i], widths[i + 1], bias=not batch_norm))
             if batch_norm:
-                layers.append(nn.BatchNorm1d(widths[i + 1]))
+                layers.append(nn.BatchNorm2d(widths[i + 1]) if self.conv else nn.BatchNorm1d(widths[i + 1]))
             layers.append(nn.ReLU(inplace=True))
         self.mlp = nn.Sequential(*layers)
         self.in_width = widths[0]
@@ -113,16 +126,20 @@ class SetAbstraction(nn.Module):
         grouped = gather(xyz, nbr) - centres.unsqueeze(2)
         if features is not None:
             grouped = torch.cat([grouped, gather(features, nbr)], -1)
+        if self.conv:
+            # (B, M, K, C) is already the channels-last layout of (B, C, M, K).
+            h = self.mlp(grouped.permute(0, 3, 1, 2))
+            return centres, h.amax(3).transpose(1, 2)
         h = self.mlp(grouped.reshape(-1, self.in_width))
         return centres, h.view(b, m, self.k, self.out_width).amax(2)
 
 
 class PointNet2Encoder(nn.Module):
-    def __init__(self, arch):
+    def __init__(self, arch, variant="linear"):
         super().__init__()
         self.arch = arch
         for i, stage in enumerate(arch["stages"]):
-            self.add_module("sa%d" % (i + 1), SetAbstraction(stage, arch["batch_norm"]))
+            self.add_module("sa%d" % (i + 1), SetAbstraction(stage, arch["batch_norm"], variant))
         layers = []
         width = arch["stages"][-1]["mlp"][-1]
         for j, h in enumerate(arch["head"]):
@@ -167,7 +184,9 @@ def cmd_bench(a):
     torch.manual_seed(0)
     if a.threads:
         torch.set_num_threads(a.threads)
-    model = PointNet2Encoder(arch)
+    model = PointNet2Encoder(arch, a.variant)
+    if a.variant == "conv":
+        model = model.to(memory_format=torch.channels_last)
     x = torch.rand(a.batch, arch["num_points"], arch["in_channels"])
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
 
@@ -181,7 +200,7 @@ def cmd_bench(a):
             opt.step()
         else:
             model.eval()
-            with torch.no_grad():
+            with torch.inference_mode():
                 model(x)
 
     step()
@@ -190,7 +209,7 @@ def cmd_bench(a):
         step()
         calls += 1
     per = (time.perf_counter() - start) / calls
-    print(json.dumps({"impl": "pytorch", "mode": a.mode, "batch": a.batch,
+    print(json.dumps({"impl": "pytorch", "variant": a.variant, "mode": a.mode, "batch": a.batch,
                       "threads": torch.get_num_threads(), "clouds_per_s": a.batch / per,
                       "seconds_per_call": per}))
 
@@ -209,6 +228,7 @@ def main():
     b.add_argument("--batch", type=int, default=32)
     b.add_argument("--seconds", type=float, default=2.0)
     b.add_argument("--threads", type=int, default=0)
+    b.add_argument("--variant", choices=["linear", "conv"], default="conv")
     a = p.parse_args()
     return cmd_check(a) if a.cmd == "check" else cmd_bench(a)
 
