@@ -52,6 +52,8 @@ reorient_module(nn DEPS reorient_geometry ${TORCH_LIBRARIES})
 # are always inlined, so no call crosses it).
 set_source_files_properties(engine/nn/cloud_kernels_points.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi")
 set_source_files_properties(engine/nn/cloud_kernels_mlp.cpp PROPERTIES COMPILE_OPTIONS "-Wno-psabi")
+# The point sensor's projection kernel (engine/scene/point_sensor.cpp): the same pixels on every path.
+set_source_files_properties(engine/scene/point_sensor.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi")
 reorient_module(render DEPS reorient_assets reorient_plot ${REORIENT_EGL_LIB} ${REORIENT_GLES_LIB})
 reorient_module(sim DEPS reorient_assets ${REORIENT_BULLET_LIBS} ${TORCH_LIBRARIES})
 get_target_property(_sim_type reorient_sim TYPE)

@@ -13,7 +13,7 @@
 #include "bench/benchmarks.h"
 #include "engine/core/fs.h"
 #include "engine/nn/encoder.h"
-#include "engine/nn/isa.h"
+#include "engine/core/isa.h"
 #include "engine/nn/metric_loss.h"
 #include "engine/nn/threads.h"
 
@@ -157,7 +157,7 @@ int bench_encoder(const std::vector<std::string>& args) {
   const Roofline roof = roofline(threads);
   emit("encoder", json{{"measure", "roofline"}, {"n", 1024}, {"threads", threads},
                        {"sgemm_gflops", roof.sgemm}, {"onednn_gflops", roof.onednn},
-                       {"isa", nn::isa_name(nn::active_isa())}});
+                       {"isa", isa_name(active_isa())}});
   const auto dir = std::filesystem::temp_directory_path() / ("reorient_bench_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   for (const auto& preset : presets) {

@@ -1,6 +1,6 @@
 // The per-cloud CPU kernels behind the PointNet++ operators (pointnet2_ops_cpu.cpp) and the
 // inference engine (encoder_inference.h), on raw row-major arrays, each compiled for the
-// baseline, AVX2 and AVX-512 and dispatched by active_isa() (isa.h).
+// baseline, AVX2 and AVX-512 and dispatched by active_isa() (engine/core/isa.h).
 //
 // Point kernels are exact: FPS and ball query compare squared distances computed as
 // dx·dx + dy·dy + dz·dz in the input's precision without fused multiply-adds (their file is

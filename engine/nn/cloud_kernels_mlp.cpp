@@ -4,13 +4,13 @@
 // baseline) and its own tile: RB rows by NV vectors, sized so that the RB·NV accumulators, one
 // row of NV weight vectors and a broadcast fit the register file (32 zmm; 16 ymm; 16 xmm).
 #include "engine/nn/cloud_kernels.h"
-#include "engine/nn/isa_variants.h"
+#include "engine/core/isa_variants.h"
 
 namespace reorient::nn::kernels {
 namespace {
 
-using detail::vload;
-using detail::vstore;
+using simd::vload;
+using simd::vstore;
 
 template <typename V>
 [[gnu::always_inline]] inline V vmax(const V& a, const V& b) {
@@ -91,8 +91,8 @@ template <int W, bool kMax>
 [[gnu::always_inline]] inline void product(const float* a, std::int64_t n, std::int64_t lda,
                                            std::int64_t cin, const float* wt, std::int64_t ldw,
                                            const float* bias, bool use_relu, float* out) {
-  using V = typename detail::Vec<float, W>::type;
-  constexpr int L = detail::Vec<float, W>::kLanes;
+  using V = typename simd::Vec<float, W>::type;
+  constexpr int L = simd::Vec<float, W>::kLanes;
   using T = Tiles<W>;
   const std::int64_t vectors = ldw / L;
   const int nv = vectors % 4 == 0 ? 4 : vectors % 2 == 0 ? 2 : 1;
@@ -124,8 +124,8 @@ template <int W>
 [[gnu::always_inline]] inline void gather_sub_relu_body(const float* table, std::int64_t ld,
                                                         const std::int64_t* idx, std::int64_t n,
                                                         const float* q, float* out) {
-  using V = typename detail::Vec<float, W>::type;
-  constexpr int L = detail::Vec<float, W>::kLanes;
+  using V = typename simd::Vec<float, W>::type;
+  constexpr int L = simd::Vec<float, W>::kLanes;
   for (std::int64_t r = 0; r < n; ++r) {
     const float* row = table + idx[r] * ld;
     float* o = out + r * ld;
@@ -138,8 +138,8 @@ template <int W>
 [[gnu::always_inline]] inline void gather_sub_max_body(const float* table, std::int64_t ld,
                                                        const std::int64_t* idx, std::int64_t n,
                                                        const float* q, float* acc) {
-  using V = typename detail::Vec<float, W>::type;
-  constexpr int L = detail::Vec<float, W>::kLanes;
+  using V = typename simd::Vec<float, W>::type;
+  constexpr int L = simd::Vec<float, W>::kLanes;
   for (std::int64_t r = 0; r < n; ++r) {
     const float* row = table + idx[r] * ld;
     for (std::int64_t c = 0; c < ld; c += L)

@@ -7,13 +7,13 @@
 #include <vector>
 
 #include "engine/nn/cloud_kernels.h"
-#include "engine/nn/isa_variants.h"
+#include "engine/core/isa_variants.h"
 
 namespace reorient::nn::kernels {
 namespace {
 
-using detail::vload;
-using detail::vstore;
+using simd::vload;
+using simd::vstore;
 
 // FPS on a structure-of-arrays copy: one pass per pick updates the running distance to the
 // selected set and its maximum a vector at a time; a second, short scan finds the first index
@@ -21,8 +21,8 @@ using detail::vstore;
 template <typename T, int W>
 [[gnu::always_inline]] inline void fps_body(const T* xyz, std::int64_t n, std::int64_t m,
                                             std::int64_t start, std::int64_t* out) {
-  using V = typename detail::Vec<T, W>::type;
-  constexpr std::int64_t L = detail::Vec<T, W>::kLanes;
+  using V = typename simd::Vec<T, W>::type;
+  constexpr std::int64_t L = simd::Vec<T, W>::kLanes;
   thread_local std::vector<T> scratch;
   const std::int64_t np = (n + L - 1) / L * L;
   scratch.resize(static_cast<std::size_t>(4 * np));

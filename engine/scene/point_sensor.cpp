@@ -1,5 +1,7 @@
 #include "engine/scene/point_sensor.h"
 
+#include "engine/core/isa_variants.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -39,36 +41,102 @@ Rect sphere_rect(const Eigen::Vector3f& c, float r, const render::Camera& cam) {
   return out;
 }
 
+/// A rigid pose into the camera, its pinhole and the pixel rectangle, for project().
+struct Projection {
+  float r[9], t[3];  // row-major rotation (times the scale) and translation
+  float fx, fy, cx, cy, near, x0, y0, x1, y1;
+  int rx0, ry0, rw;
+};
+
+/// pixel[i] = the rectangle-relative pixel of sample i, or -1 when it is behind the near plane
+/// or outside the rectangle; depth[i] = its camera z.
+template <int W>
+[[gnu::always_inline]] inline void project_body(const float* __restrict x,
+                                                const float* __restrict y,
+                                                const float* __restrict z, std::int64_t n,
+                                                const Projection& p, int* __restrict pixel,
+                                                float* __restrict depth) {
+  for (std::int64_t i = 0; i < n; ++i) {
+    const float X = p.r[0] * x[i] + p.r[1] * y[i] + p.r[2] * z[i] + p.t[0];
+    const float Y = p.r[3] * x[i] + p.r[4] * y[i] + p.r[5] * z[i] + p.t[1];
+    const float Z = p.r[6] * x[i] + p.r[7] * y[i] + p.r[8] * z[i] + p.t[2];
+    const float iz = 1.f / Z;
+    const float uf = p.fx * X * iz + p.cx, vf = p.fy * Y * iz + p.cy;
+    const bool ok = Z > p.near && uf >= p.x0 && uf < p.x1 && vf >= p.y0 && vf < p.y1;
+    // Converted only where in range (the others would be undefined behaviour).
+    const int u = static_cast<int>(ok ? uf : p.x0), v = static_cast<int>(ok ? vf : p.y0);
+    pixel[i] = ok ? (v - p.ry0) * p.rw + (u - p.rx0) : -1;
+    depth[i] = Z;
+  }
+}
+
+REORIENT_ISA_VARIANTS(void, project,
+                      (const float* x, const float* y, const float* z, std::int64_t n,
+                       const Projection& p, int* pixel, float* depth),
+                      (x, y, z, n, p, pixel, depth), project_body<W>)
+
+void project(const float* x, const float* y, const float* z, std::int64_t n, const Projection& p,
+             int* pixel, float* depth) {
+  REORIENT_ISA_CALL(project, (x, y, z, n, p, pixel, depth));
+}
+
 /// Projects the samples of the faces of `s` that face the camera, posed by `m` (samples frame
 /// -> camera, times `scale`), into the rectangle's depth buffer, keeping the nearest per pixel
-/// (and its index when `index` is non-null).
+/// (and its index when `index` is non-null). Samples are visited in index order and a nearer
+/// one replaces the kept one only when strictly nearer.
 void splat(const SurfaceSamples& s, const Eigen::Isometry3f& m, float scale,
-           const render::Camera& cam, const Rect& rect, float* depth, int* index) {
+           const render::Camera& cam, const Rect& rect, float* depth, int* index,
+           PointSensor::Workspace* ws) {
+  constexpr std::int64_t kBlock = 512;
   const Eigen::Matrix3f Rs = m.linear() * scale;
   const Eigen::Vector3f t = m.translation();
   // The camera centre in the samples' frame: a face is seen from its front when the camera lies
   // on the side its normal points to.
   const Eigen::Vector3f eye = m.linear().transpose() * (-t) / scale;
   const render::Intrinsics& k = cam.intrinsics;
-  const int rw = rect.x1 - rect.x0 + 1;
-  const float near = cam.near_m;
-  const float x0 = static_cast<float>(rect.x0), y0 = static_cast<float>(rect.y0);
-  const float x1 = static_cast<float>(rect.x1 + 1), y1 = static_cast<float>(rect.y1 + 1);
-  for (std::size_t f = 0; f < s.faces(); ++f) {
-    if (s.normal[f].dot(eye - s.anchor[f]) <= 0.f) continue;  // a back face
-    for (std::uint32_t i = s.begin[f]; i < s.begin[f + 1]; ++i) {
-      const Eigen::Vector3f p = Rs * s.position[i] + t;
-      if (p.z() <= near) continue;
-      const float iz = 1.f / p.z();
-      const float uf = k.fx * p.x() * iz + k.cx, vf = k.fy * p.y() * iz + k.cy;
-      if (!(uf >= x0 && uf < x1 && vf >= y0 && vf < y1)) continue;
-      const int px = (static_cast<int>(vf) - rect.y0) * rw + (static_cast<int>(uf) - rect.x0);
-      if (p.z() < depth[px]) {
-        depth[px] = p.z();
-        if (index) index[px] = static_cast<int>(i);
+  Projection p;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) p.r[3 * r + c] = Rs(r, c);
+    p.t[r] = t(r);
+  }
+  p.fx = k.fx;
+  p.fy = k.fy;
+  p.cx = k.cx;
+  p.cy = k.cy;
+  p.near = cam.near_m;
+  p.x0 = static_cast<float>(rect.x0);
+  p.y0 = static_cast<float>(rect.y0);
+  p.x1 = static_cast<float>(rect.x1 + 1);
+  p.y1 = static_cast<float>(rect.y1 + 1);
+  p.rx0 = rect.x0;
+  p.ry0 = rect.y0;
+  p.rw = rect.x1 - rect.x0 + 1;
+  ws->pixel.resize(kBlock);
+  ws->depth.resize(kBlock);
+  auto run = [&](std::int64_t a, std::int64_t b) {  // samples [a, b), all of front faces
+    for (std::int64_t s0 = a; s0 < b; s0 += kBlock) {
+      const std::int64_t n = std::min(kBlock, b - s0);
+      project(s.x.data() + s0, s.y.data() + s0, s.z.data() + s0, n, p, ws->pixel.data(),
+              ws->depth.data());
+      for (std::int64_t j = 0; j < n; ++j) {
+        const int px = ws->pixel[j];
+        if (px >= 0 && ws->depth[j] < depth[px]) {
+          depth[px] = ws->depth[j];
+          if (index) index[px] = static_cast<int>(s0 + j);
+        }
       }
     }
+  };
+  std::int64_t open = -1;  // start of the current run of front faces' samples
+  for (std::size_t f = 0; f < s.faces(); ++f) {
+    const bool front = s.normal[f].dot(eye - s.anchor[f]) > 0.f;
+    if (front && open < 0) open = s.begin[f];
+    if (!front && open >= 0) {
+      run(open, s.begin[f]);
+      open = -1;
+    }
   }
+  if (open >= 0) run(open, s.begin[s.faces()]);
 }
 
 }  // namespace
@@ -103,6 +171,11 @@ SurfaceSamples sample_oriented_surface(const Mesh& mesh, double spacing_m, Rng& 
     s.normal.push_back(nrm.normalized());
     s.anchor.push_back(a);
     s.begin.push_back(static_cast<std::uint32_t>(s.position.size()));
+  }
+  for (const Eigen::Vector3f& q : s.position) {
+    s.x.push_back(q.x());
+    s.y.push_back(q.y());
+    s.z.push_back(q.z());
   }
   if (!(total > 0)) throw std::invalid_argument("sample_oriented_surface: the mesh has no area");
   const Eigen::AlignedBox3f box = bounding_box(mesh);
@@ -153,7 +226,7 @@ void PointSensor::sense(const Eigen::Isometry3f& object_pose, float scale,
     ws->hand_depth.assign(npx, kInf);
     ws->object_index.assign(npx, -1);
     // 2. The nearest front-facing object sample per pixel.
-    splat(object_, m, scale, cam, rect, ws->object_depth.data(), ws->object_index.data());
+    splat(object_, m, scale, cam, rect, ws->object_depth.data(), ws->object_index.data(), ws);
     // 3. The nearest hand sample per pixel, for the links that can hide part of the object.
     const float far = oc.z() + orad;
     for (std::size_t l = 0; l < links_.size(); ++l) {
@@ -162,7 +235,7 @@ void PointSensor::sense(const Eigen::Isometry3f& object_pose, float scale,
       const Eigen::Vector3f lc = ml * s.centre;
       if (lc.z() - s.radius > far) continue;  // entirely behind the object
       if (!sphere_rect(lc, s.radius, cam).overlaps(rect)) continue;
-      splat(s, ml, 1.f, cam, rect, ws->hand_depth.data(), nullptr);
+      splat(s, ml, 1.f, cam, rect, ws->hand_depth.data(), nullptr, ws);
     }
     // 4. Object samples nearer than the hand, as world points.
     for (std::size_t px = 0; px < npx; ++px) {

@@ -14,8 +14,11 @@
 //
 // Cost: only pixels inside the object's projected bounding sphere are cleared and read, and a
 // hand link is projected only when its bounding sphere overlaps that rectangle and reaches in
-// front of the object's far side; most links are skipped. Each call uses its own buffers
-// (Workspace), so envs can be sensed from many threads at once.
+// front of the object's far side; most links are skipped. The samples of consecutive front
+// faces are contiguous, so they are posed and projected a block at a time by a vectorised kernel
+// (baseline, AVX2 or AVX-512 by CPUID, engine/core/isa.h; built without FMA contraction, so every
+// path gives the same pixels), and only the depth test is a scalar loop. Each call uses its own
+// buffers (Workspace), so envs can be sensed from many threads at once.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -33,10 +36,11 @@ namespace reorient {
 /// [begin[f], begin[f + 1]) and the outward normal normal[f], so a camera drops a back face's
 /// samples with one test (no per-sample branch).
 struct SurfaceSamples {
-  std::vector<Eigen::Vector3f> position, color;  ///< per sample, face after face
-  std::vector<Eigen::Vector3f> normal;           ///< per face (unit, outward)
-  std::vector<Eigen::Vector3f> anchor;           ///< per face: a point of its plane
-  std::vector<std::uint32_t> begin;              ///< faces + 1 offsets
+  std::vector<Eigen::Vector3f> position, color;      ///< per sample, face after face
+  std::vector<float> x, y, z;                        ///< the positions again, as three arrays
+  std::vector<Eigen::Vector3f> normal;               ///< per face (unit, outward)
+  std::vector<Eigen::Vector3f> anchor;               ///< per face: a point of its plane
+  std::vector<std::uint32_t> begin;                  ///< faces + 1 offsets
   Eigen::Vector3f centre = Eigen::Vector3f::Zero();  ///< of the bounding sphere
   float radius = 0;
   std::size_t size() const { return position.size(); }
@@ -62,6 +66,8 @@ class PointSensor {
   struct Workspace {
     std::vector<float> object_depth, hand_depth;
     std::vector<int> object_index;
+    std::vector<int> pixel;    ///< a block of samples' pixels (-1: not in the rectangle)
+    std::vector<float> depth;  ///< and their depths
   };
 
   /// The object points every camera sees (world frame), camera after camera, with colour.

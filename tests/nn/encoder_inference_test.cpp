@@ -1,5 +1,5 @@
 // The inference engine (encoder_inference.h) and its kernels (cloud_kernels.h) against the
-// composed forward and double-precision loops, on every ISA path this CPU runs (isa.h).
+// composed forward and double-precision loops, on every ISA path this CPU runs (engine/core/isa.h).
 #include "engine/nn/encoder_inference.h"
 
 #include <gtest/gtest.h>
@@ -14,7 +14,7 @@
 
 #include "engine/nn/cloud_kernels.h"
 #include "engine/nn/encoder.h"
-#include "engine/nn/isa.h"
+#include "engine/core/isa.h"
 
 namespace reorient::nn {
 namespace {

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/nn/isa.h"
+#include "engine/core/isa.h"
 #include "engine/nn/pointnet2_kernels.h"
 
 namespace reorient::nn {

@@ -8,14 +8,14 @@
 // available path with force_isa().
 //
 // Example:
-//   reorient::nn::active_isa();                 // Isa::kAvx512 on this machine
-//   reorient::nn::force_isa(Isa::kAvx2);         // throws for a path the CPU cannot run
+//   reorient::active_isa();                 // Isa::kAvx512 on this machine
+//   reorient::force_isa(Isa::kAvx2);         // throws for a path the CPU cannot run
 #pragma once
 
 #include <string>
 #include <vector>
 
-namespace reorient::nn {
+namespace reorient {
 
 enum class Isa { kBaseline = 0, kAvx2 = 1, kAvx512 = 2 };
 
@@ -33,4 +33,4 @@ Isa active_isa();
 /// the CPU cannot run.
 void force_isa(Isa isa);
 
-}  // namespace reorient::nn
+}  // namespace reorient

@@ -1,10 +1,10 @@
-#include "engine/nn/isa.h"
+#include "engine/core/isa.h"
 
 #include <atomic>
 #include <cstdlib>
 #include <stdexcept>
 
-namespace reorient::nn {
+namespace reorient {
 namespace {
 
 bool cpu_runs(Isa isa) {
@@ -77,4 +77,4 @@ void force_isa(Isa isa) {
   active().store(static_cast<int>(isa), std::memory_order_relaxed);
 }
 
-}  // namespace reorient::nn
+}  // namespace reorient

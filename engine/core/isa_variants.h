@@ -11,9 +11,9 @@
 
 #include <cstring>
 
-#include "engine/nn/isa.h"
+#include "engine/core/isa.h"
 
-namespace reorient::nn::detail {
+namespace reorient::simd {
 
 /// A GCC vector of W bytes of T, and unaligned loads and stores of it.
 template <typename T, int W>
@@ -32,7 +32,7 @@ template <typename V, typename T>
   std::memcpy(p, &v, sizeof(V));
 }
 
-}  // namespace reorient::nn::detail
+}  // namespace reorient::simd
 
 #define REORIENT_TARGET_AVX2 __attribute__((target("avx2,fma")))
 #define REORIENT_TARGET_AVX512 \
@@ -53,10 +53,10 @@ template <typename V, typename T>
     return __VA_ARGS__ args;                                \
   }
 
-#define REORIENT_ISA_CALL(name, args)                             \
-  switch (::reorient::nn::active_isa()) {                         \
-    case ::reorient::nn::Isa::kAvx512: return name##_avx512 args; \
-    case ::reorient::nn::Isa::kAvx2: return name##_avx2 args;     \
-    case ::reorient::nn::Isa::kBaseline: break;                   \
-  }                                                               \
+#define REORIENT_ISA_CALL(name, args)                         \
+  switch (::reorient::active_isa()) {                         \
+    case ::reorient::Isa::kAvx512: return name##_avx512 args; \
+    case ::reorient::Isa::kAvx2: return name##_avx2 args;     \
+    case ::reorient::Isa::kBaseline: break;                   \
+  }                                                           \
   return name##_baseline args
