@@ -1,8 +1,9 @@
 // The instruction set the hand-written CPU kernels run with, chosen once at start-up from CPUID.
 //
 // The build targets the x86-64 baseline (never -march=native: CI and the next machine may lack
-// AVX-512), so the hot kernels (cloud_kernels.h) are compiled three times, for the baseline,
-// AVX2 + FMA and AVX-512, and a table of function pointers picks one at run time. The choice is
+// AVX-512), so the hot kernels (engine/nn/cloud_kernels.h, the point sensor's projection) are
+// compiled three times, for the baseline, AVX2 + FMA and AVX-512 (isa_variants.h), and the
+// active path is picked per call. The choice is
 // the best the CPU offers unless REORIENT_ISA (baseline | avx2 | avx512) names a lower one, e.g.
 // to check on an AVX-512 machine what a machine without it computes; tests force each
 // available path with force_isa().
