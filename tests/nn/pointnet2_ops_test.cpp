@@ -86,22 +86,22 @@ torch::Tensor cloud(std::vector<float> xyz) {
 // Every ISA path the CPU runs (baseline, AVX2, AVX-512) returns the reference's indices.
 TEST(FarthestPointSample, MatchesBruteForceFloatAndDoubleOnEveryIsaPath) {
   for (Isa isa : available_isas()) {
-  SCOPED_TRACE(isa_name(isa));
-  ForcedIsa forced(isa);
-  torch::manual_seed(1);
-  for (auto dtype : {torch::kFloat, torch::kDouble}) {
-    const torch::Tensor xyz = torch::randn({3, 200, 3}, dtype);
-    const torch::Tensor idx = farthest_point_sample(xyz, 50);
-    ASSERT_EQ(idx.sizes(), (std::vector<int64_t>{3, 50}));
-    ASSERT_EQ(idx.scalar_type(), torch::kLong);
-    for (int64_t b = 0; b < 3; ++b) {
-      const torch::Tensor c = xyz[b].contiguous();
-      const auto expected = dtype == torch::kFloat
-                                ? fps_reference(c.data_ptr<float>(), 200, 50, 0)
-                                : fps_reference(c.data_ptr<double>(), 200, 50, 0);
-      EXPECT_EQ(row(idx[b]), expected) << "cloud " << b;
+    SCOPED_TRACE(isa_name(isa));
+    ForcedIsa forced(isa);
+    torch::manual_seed(1);
+    for (auto dtype : {torch::kFloat, torch::kDouble}) {
+      const torch::Tensor xyz = torch::randn({3, 200, 3}, dtype);
+      const torch::Tensor idx = farthest_point_sample(xyz, 50);
+      ASSERT_EQ(idx.sizes(), (std::vector<int64_t>{3, 50}));
+      ASSERT_EQ(idx.scalar_type(), torch::kLong);
+      for (int64_t b = 0; b < 3; ++b) {
+        const torch::Tensor c = xyz[b].contiguous();
+        const auto expected = dtype == torch::kFloat
+                                  ? fps_reference(c.data_ptr<float>(), 200, 50, 0)
+                                  : fps_reference(c.data_ptr<double>(), 200, 50, 0);
+        EXPECT_EQ(row(idx[b]), expected) << "cloud " << b;
+      }
     }
-  }
   }
 }
 
@@ -197,31 +197,32 @@ TEST(BallQuery, HandMadeCases) {
 
 TEST(BallQuery, MatchesBruteForceOnEveryIsaPath) {
   for (Isa isa : available_isas()) {
-  SCOPED_TRACE(isa_name(isa));
-  ForcedIsa forced(isa);
-  torch::manual_seed(4);
-  for (auto dtype : {torch::kFloat, torch::kDouble}) {
-    const torch::Tensor xyz = torch::rand({2, 300, 3}, dtype);
-    // FPS centres (members of the cloud) plus foreign random centres, some with empty balls.
-    const torch::Tensor centres = torch::cat(
-        {gather_points(xyz, farthest_point_sample(xyz, 40)), torch::rand({2, 20, 3}, dtype) * 3},
-        1);
-    for (double r : {0.05, 0.2, 0.6}) {
-      const torch::Tensor idx = ball_query(xyz, centres, r, 16);
-      ASSERT_EQ(idx.sizes(), (std::vector<int64_t>{2, 60, 16}));
-      for (int64_t b = 0; b < 2; ++b) {
-        const torch::Tensor p = xyz[b].contiguous();
-        const torch::Tensor c = centres[b].contiguous();
-        for (int64_t m = 0; m < 60; ++m) {
-          const auto expected =
-              dtype == torch::kFloat
-                  ? ball_reference(p.data_ptr<float>(), 300, c.data_ptr<float>() + 3 * m, r, 16)
-                  : ball_reference(p.data_ptr<double>(), 300, c.data_ptr<double>() + 3 * m, r, 16);
-          ASSERT_EQ(row(idx[b][m]), expected) << "r " << r << " cloud " << b << " centre " << m;
+    SCOPED_TRACE(isa_name(isa));
+    ForcedIsa forced(isa);
+    torch::manual_seed(4);
+    for (auto dtype : {torch::kFloat, torch::kDouble}) {
+      const torch::Tensor xyz = torch::rand({2, 300, 3}, dtype);
+      // FPS centres (members of the cloud) plus foreign random centres, some with empty balls.
+      const torch::Tensor centres = torch::cat(
+          {gather_points(xyz, farthest_point_sample(xyz, 40)), torch::rand({2, 20, 3}, dtype) * 3},
+          1);
+      for (double r : {0.05, 0.2, 0.6}) {
+        const torch::Tensor idx = ball_query(xyz, centres, r, 16);
+        ASSERT_EQ(idx.sizes(), (std::vector<int64_t>{2, 60, 16}));
+        for (int64_t b = 0; b < 2; ++b) {
+          const torch::Tensor p = xyz[b].contiguous();
+          const torch::Tensor c = centres[b].contiguous();
+          for (int64_t m = 0; m < 60; ++m) {
+            const auto expected =
+                dtype == torch::kFloat
+                    ? ball_reference(p.data_ptr<float>(), 300, c.data_ptr<float>() + 3 * m, r, 16)
+                    : ball_reference(p.data_ptr<double>(), 300, c.data_ptr<double>() + 3 * m, r,
+                                     16);
+            ASSERT_EQ(row(idx[b][m]), expected) << "r " << r << " cloud " << b << " centre " << m;
+          }
         }
       }
     }
-  }
   }
 }
 
