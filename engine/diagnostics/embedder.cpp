@@ -36,7 +36,6 @@ std::unique_ptr<EncoderEmbedder> EncoderEmbedder::untrained(Preset preset,
 torch::Tensor EncoderEmbedder::embed(const torch::Tensor& clouds, const std::vector<so3::Quat>&) {
   torch::NoGradGuard no_grad;
   model_->eval();
-  if (clouds.size(0) == 0) return torch::empty({0, model_->config().embedding_dim});
   return nn::embed_clouds(model_, clouds, batch_size_).to(torch::kFloat32).contiguous();
 }
 

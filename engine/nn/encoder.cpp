@@ -255,22 +255,23 @@ EncoderInference& PointNet2EncoderImpl::inference() {
 torch::Tensor PointNet2EncoderImpl::forward(const torch::Tensor& points) {
   if (fast_inference_ && !is_training() && !at::GradMode::is_enabled() &&
       EncoderInference::accepts(points)) {
-    TORCH_CHECK(points.dim() == 3 && points.size(1) == config_.num_points &&
-                    points.size(2) == config_.in_channels,
-                "PointNet2Encoder: expected points (B, ", config_.num_points, ", ",
-                config_.in_channels, "), got ", points.sizes());
+    check_points(points);
     std::lock_guard<std::mutex> lock(inference_mutex_);
     return inference().embed(points);
   }
   return forward_composed(points);
 }
 
-torch::Tensor PointNet2EncoderImpl::forward_composed(const torch::Tensor& points) {
+void PointNet2EncoderImpl::check_points(const torch::Tensor& points) const {
   TORCH_CHECK(points.defined() && points.dim() == 3 && points.size(1) == config_.num_points &&
                   points.size(2) == config_.in_channels,
               "PointNet2Encoder: expected points (B, ", config_.num_points, ", ",
               config_.in_channels, "), got ",
               points.defined() ? points.sizes() : c10::IntArrayRef{});
+}
+
+torch::Tensor PointNet2EncoderImpl::forward_composed(const torch::Tensor& points) {
+  check_points(points);
   const torch::Tensor x = config_.normalise ? normalise_clouds(points).points : points;
   torch::Tensor xyz = x.narrow(2, 0, 3).contiguous();
   torch::Tensor features;
@@ -286,6 +287,7 @@ torch::Tensor embed_clouds(PointNet2Encoder& encoder, const torch::Tensor& cloud
   TORCH_CHECK(chunk >= 1, "embed_clouds: chunk must be >= 1, got ", chunk);
   torch::NoGradGuard no_grad;
   const std::int64_t n = clouds.size(0);
+  if (n == 0) return torch::empty({0, encoder->config().embedding_dim}, clouds.options());
   if (n <= chunk) return encoder->forward(clouds);
   std::vector<torch::Tensor> parts;
   for (std::int64_t b = 0; b < n; b += chunk)

@@ -200,6 +200,8 @@ class PointNet2EncoderImpl : public torch::nn::Module {
   /// The inference engine for the current parameters and buffers, refolded when one of them
   /// was replaced or modified in place since the last call (tensor version counters).
   EncoderInference& inference();
+  /// Throws c10::Error naming the expected (B, num_points, in_channels) for other points.
+  void check_points(const torch::Tensor& points) const;
 
   EncoderConfig config_;
   std::vector<SetAbstraction> stages_;
@@ -211,9 +213,9 @@ class PointNet2EncoderImpl : public torch::nn::Module {
 };
 TORCH_MODULE(PointNet2Encoder);
 
-/// Embeddings (B, D) of clouds (B, N, C) without autograd, at most `chunk` clouds per forward
-/// (which bounds the composed path's memory; the inference engine streams cloud by cloud
-/// anyway). The encoder's mode is the caller's: eval() for a frozen encoder.
+/// Embeddings (B, D) of clouds (B, N, C) without autograd (B = 0 gives (0, D)), at most `chunk`
+/// clouds per forward (which bounds the composed path's memory; the inference engine streams cloud
+/// by cloud anyway). The encoder's mode is the caller's: eval() for a frozen encoder.
 torch::Tensor embed_clouds(PointNet2Encoder& encoder, const torch::Tensor& clouds,
                            std::int64_t chunk = 256);
 
