@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "engine/core/error.h"
 #include "engine/learn/schedule.h"
@@ -34,6 +35,15 @@ torch::Tensor value_loss(const torch::Tensor& values, const torch::Tensor& old_v
   if (!clipped) return (returns - values).pow(2).mean();
   const auto v_clipped = old_values + (values - old_values).clamp(-clip, clip);
   return torch::max((values - returns).pow(2), (v_clipped - returns).pow(2)).mean();
+}
+
+double std_bound(const PolicyNetConfig& cfg, int iteration) {
+  const auto& d = cfg.std_decay;
+  if (d.final_std <= 0) return std::numeric_limits<double>::infinity();
+  if (iteration <= d.begin) return cfg.init_std;
+  if (iteration >= d.end) return d.final_std;
+  const double f = static_cast<double>(iteration - d.begin) / (d.end - d.begin);
+  return cfg.init_std * std::pow(d.final_std / cfg.init_std, f);
 }
 
 double adapt_learning_rate(double lr, double kl, const PpoAlgoConfig& cfg) {

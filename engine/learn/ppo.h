@@ -28,6 +28,11 @@ torch::Tensor value_loss(const torch::Tensor& values, const torch::Tensor& old_v
 /// 0 < kl < kl_low * desired -> min(max_lr, lr * factor); otherwise lr. (Fixed schedule: lr.)
 double adapt_learning_rate(double lr, double kl, const PpoAlgoConfig& cfg);
 
+/// The upper bound of the action std before iteration `iteration` (0-based count of finished
+/// iterations) under cfg.std_decay: +inf when off; init_std up to begin; init_std *
+/// (final_std / init_std)^((iteration - begin) / (end - begin)) between; final_std after end.
+double std_bound(const PolicyNetConfig& cfg, int iteration);
+
 /// Means over all mini-batches of one update, and the lr after it.
 struct UpdateStats {
   double surrogate_loss = 0;

@@ -29,6 +29,29 @@ REORIENT_ENUM_NAMES(StdType, {StdType::kScalar, "scalar"}, {StdType::kLog, "log"
 enum class LrSchedule { kAdaptive, kFixed };
 REORIENT_ENUM_NAMES(LrSchedule, {LrSchedule::kAdaptive, "adaptive"}, {LrSchedule::kFixed, "fixed"})
 
+/// An upper bound on the learned action std that falls log-linearly from init_std at iteration
+/// `begin` to `final_std` at iteration `end` and stays there (PolicyNetConfig::std_decay; the
+/// bound is std_bound() in ppo.h). Off by default (final_std = 0): RSL-RL learns the std freely.
+/// Why: a policy can learn to reach its goal through its exploration noise, so that its mean
+/// action, which the protocol evaluates, stalls; bounding the noise makes the mean do the work.
+struct StdDecayConfig {
+  double final_std = 0;  ///< 0: no bound
+  int begin = 0;         ///< iteration at which the bound starts falling from init_std
+  int end = 0;           ///< iteration at which it reaches final_std
+
+  template <class V>
+  void visit(V& v) {
+    v("final_std", final_std, "action std bound after the decay (0: no bound)", Rule().ge(0));
+    v("begin", begin, "iteration the decay starts", Rule().ge(0));
+    v("end", end, "iteration the decay reaches final_std", Rule().ge(0));
+  }
+  void validate(const std::string& path) const {
+    if (final_std > 0 && end <= begin)
+      throw ConfigError(path + ".end", "must be after begin (" + std::to_string(begin) +
+                                           ") when final_std is set");
+  }
+};
+
 /// Actor and critic MLPs and the Gaussian policy head.
 struct PolicyNetConfig {
   std::vector<int> actor_hidden = {1024, 512, 256, 128};
@@ -41,6 +64,8 @@ struct PolicyNetConfig {
   StdType std_type = StdType::kScalar;
   /// Floor of the std in "scalar" mode (RSL-RL's std_range lower bound): keeps it positive.
   double min_std = 1e-6;
+  /// Optional falling upper bound of the std (off by default).
+  StdDecayConfig std_decay;
   /// Empirical observation normalisation of actor and critic inputs (RSL-RL
   /// EmpiricalNormalization, statistics over the whole env batch).
   bool obs_normalization = true;
@@ -53,12 +78,20 @@ struct PolicyNetConfig {
     v("init_std", init_std, "initial action std", Rule().gt(0));
     v("std_type", std_type, "learned std parameterisation");
     v("min_std", min_std, "lower clamp of the action std", Rule().gt(0));
+    v("std_decay", std_decay, "falling upper bound of the action std");
     v("obs_normalization", obs_normalization, "running mean/var normalisation of observations");
   }
   void validate(const std::string& path) const {
     if (min_std >= init_std)
       throw ConfigError(path + ".min_std", "must be below init_std (" +
                                                config::detail::format_number(init_std) + ")");
+    if (std_decay.final_std > 0 && std_decay.final_std <= min_std)
+      throw ConfigError(path + ".std_decay.final_std",
+                        "must be above min_std (" + config::detail::format_number(min_std) + ")");
+    if (std_decay.final_std > init_std)
+      throw ConfigError(path + ".std_decay.final_std",
+                        "must not exceed init_std (" + config::detail::format_number(init_std) +
+                            "): the bound only falls");
   }
 };
 

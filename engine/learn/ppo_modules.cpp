@@ -72,6 +72,16 @@ torch::Tensor ActorCriticImpl::action_std() const {
   return std_param_.exp();
 }
 
+void ActorCriticImpl::limit_std(double max_std) {
+  if (!std::isfinite(max_std)) return;
+  REORIENT_CHECK(max_std > 0, "limit_std: the bound must be positive");
+  torch::NoGradGuard no_grad;
+  if (cfg_.std_type == StdType::kScalar)
+    std_param_.clamp_max_(max_std);
+  else
+    std_param_.clamp_max_(std::log(max_std));
+}
+
 std::pair<torch::Tensor, torch::Tensor> ActorCriticImpl::distribution(
     const torch::Tensor& actor_obs) {
   const auto x = cfg_.obs_normalization ? actor_norm_->forward(actor_obs) : actor_obs;

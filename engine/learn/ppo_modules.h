@@ -66,6 +66,9 @@ class ActorCriticImpl : public torch::nn::Module {
 
   /// The std (A) currently used (after the floor / exp).
   torch::Tensor action_std() const;
+  /// Clamps the learned std parameter so that every action_std() is at most `max_std`
+  /// (the std_decay bound; a no-op for +inf).
+  void limit_std(double max_std);
   /// Parameters of the actor side (MLP + std) and of the critic (grad-norm clipped separately).
   std::vector<torch::Tensor> actor_parameters() const;
   std::vector<torch::Tensor> critic_parameters() const;

@@ -70,6 +70,7 @@ IterationStats PpoRunner::iterate() {
   Stopwatch collection;
   const double gamma = cfg_.algorithm.gamma;
   double reward_sum = 0;
+  model_->limit_std(std_bound(cfg_.policy, iteration_));
   for (int t = 0; t < cfg_.runner.num_steps_per_env; ++t) {
     Transition tr;
     {
@@ -114,6 +115,10 @@ IterationStats PpoRunner::iterate() {
                    std::to_string(iteration_ + 1) + " (diverged: NaN/inf in loss or KL)");
   ++iteration_;
   st.iteration = iteration_;
+  if (cfg_.policy.std_decay.final_std > 0) {
+    model_->limit_std(std_bound(cfg_.policy, iteration_));
+    st.update.action_std = model_->action_std().mean().item<double>();
+  }
   st.mean_reward = reward_sum / cfg_.runner.num_steps_per_env;
   st.episode = episode_means(window_);
   const double steps = static_cast<double>(spec_.num_envs) * cfg_.runner.num_steps_per_env;

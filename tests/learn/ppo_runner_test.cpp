@@ -96,6 +96,32 @@ TEST(PpoRunner, ReportsTheIterationMetrics) {
   EXPECT_EQ(runner.model()->critic_dim(), 9);
 }
 
+TEST(PpoRunner, StdDecayBoundsTheStdOfEveryIteration) {
+  MemoryContext ctx(fs::temp_directory_path() / "reorient_ppo_std_decay");
+  PointReachEnv env(tiny_env());
+  IdentityActorInput input(env.spec());
+  PpoConfig cfg = tiny_ppo(5);
+  cfg.policy.init_std = 0.5;
+  cfg.algorithm.entropy_coef = 0.5;  // pushes the std up: only the bound holds it
+  cfg.policy.std_decay = {0.1, 1, 4};
+  PpoRunner runner(env, input, cfg);
+  ASSERT_TRUE(runner.train(ctx));
+  for (int it = 1; it <= 5; ++it) {
+    const double bound = std_bound(cfg.policy, it);
+    EXPECT_LE(ctx.value(it, "action_std"), bound * (1 + 1e-6)) << it;
+  }
+  EXPECT_NEAR(ctx.value(5, "action_std"), 0.1, 1e-6);
+  EXPECT_NEAR(runner.model()->action_std().max().item<double>(), 0.1, 1e-6);
+
+  // Without the bound the same entropy bonus raises the std above its start.
+  MemoryContext free_ctx(fs::temp_directory_path() / "reorient_ppo_std_free");
+  PointReachEnv env2(tiny_env());
+  cfg.policy.std_decay = {};
+  PpoRunner free_runner(env2, input, cfg);
+  ASSERT_TRUE(free_runner.train(free_ctx));
+  EXPECT_GT(free_ctx.value(5, "action_std"), 0.5);
+}
+
 /// An env wrapper that turns rewards into NaN from its `poison_at`-th step on.
 class PoisonedEnv : public VecEnv {
  public:

@@ -5,6 +5,7 @@
 #include <ATen/CPUGeneratorImpl.h>
 
 #include <cmath>
+#include <limits>
 
 namespace reorient::learn {
 namespace {
@@ -73,6 +74,33 @@ TEST(Ppo, UpdateAppliesTheKlRulePerMiniBatchWithinBounds) {
   c.num_learning_epochs = 20;
   Ppo ppo2(ac, c);
   EXPECT_DOUBLE_EQ(ppo2.update(st, gen).learning_rate, 1e-5);
+}
+
+TEST(Ppo, StdBoundFallsLogLinearlyBetweenBeginAndEnd) {
+  PolicyNetConfig p;
+  p.init_std = 0.4;
+  EXPECT_TRUE(std::isinf(std_bound(p, 0)));  // off by default
+  p.std_decay = {0.1, 10, 30};
+  EXPECT_DOUBLE_EQ(std_bound(p, 0), 0.4);
+  EXPECT_DOUBLE_EQ(std_bound(p, 10), 0.4);
+  EXPECT_NEAR(std_bound(p, 20), 0.2, 1e-12);  // geometric midpoint of 0.4 and 0.1
+  EXPECT_DOUBLE_EQ(std_bound(p, 30), 0.1);
+  EXPECT_DOUBLE_EQ(std_bound(p, 1000), 0.1);
+}
+
+TEST(Ppo, LimitStdClampsBothParameterisations) {
+  for (StdType type : {StdType::kScalar, StdType::kLog}) {
+    PolicyNetConfig p;
+    p.init_std = 0.5;
+    p.std_type = type;
+    ActorCritic ac(3, 3, 2, p);
+    ac->limit_std(0.2);
+    EXPECT_NEAR(ac->action_std().max().item<double>(), 0.2, 1e-6) << enum_name(type);
+    ac->limit_std(0.3);  // a bound above the std changes nothing
+    EXPECT_NEAR(ac->action_std().max().item<double>(), 0.2, 1e-6) << enum_name(type);
+    ac->limit_std(std::numeric_limits<double>::infinity());
+    EXPECT_NEAR(ac->action_std().max().item<double>(), 0.2, 1e-6) << enum_name(type);
+  }
 }
 
 TEST(Ppo, PresetsAreTheSpecifiedNumbers) {
@@ -154,6 +182,12 @@ TEST(Ppo, InvalidConfigsFailWithFieldPaths) {
   EXPECT_EQ(field_of({{"policy", {{"critic_hidden", {64, 0}}}}}),
             "config.ppo.policy.critic_hidden[1]");
   EXPECT_EQ(field_of({{"policy", {{"init_std", 1e-7}}}}), "config.ppo.policy.min_std");
+  EXPECT_EQ(field_of({{"policy", {{"std_decay", {{"final_std", 0.1}, {"begin", 5}}}}}}),
+            "config.ppo.policy.std_decay.end");
+  EXPECT_EQ(field_of({{"policy", {{"init_std", 0.2}, {"std_decay", {{"final_std", 0.3}, {"end", 9}}}}}}),
+            "config.ppo.policy.std_decay.final_std");
+  EXPECT_EQ(field_of({{"policy", {{"std_decay", {{"final_std", -1}}}}}}),
+            "config.ppo.policy.std_decay.final_std");
   EXPECT_EQ(field_of({{"runner", {{"num_steps_per_env", 0}}}}),
             "config.ppo.runner.num_steps_per_env");
   EXPECT_EQ(field_of({{"runner", {{"itterations", 3}}}}), "config.ppo.runner.itterations");
