@@ -50,7 +50,7 @@ const char* status_title(int status) {
 }
 
 void send_problem(httplib::Response& res, int status, const std::string& detail,
-                  const std::string& field) {
+                  const std::string& field, const json& errors) {
   std::string slug;
   for (const char* p = status_title(status); *p; ++p)
     slug += *p == ' ' ? '-' : static_cast<char>(std::tolower(static_cast<unsigned char>(*p)));
@@ -60,6 +60,7 @@ void send_problem(httplib::Response& res, int status, const std::string& detail,
   p["status"] = status;
   p["detail"] = detail;
   if (!field.empty()) p["field"] = field;
+  if (errors.is_array()) p["errors"] = errors;
   res.status = status;
   // Invalid UTF-8 from a request (echoed in a detail) must not make dump() throw.
   res.set_content(p.dump(-1, ' ', false, json::error_handler_t::replace),
@@ -74,7 +75,10 @@ void map_exception(std::exception_ptr ep, httplib::Response& res) {
     for (const auto& [k, v] : e.headers()) res.set_header(k, v);
     send_problem(res, e.status(), e.what(), e.field());
   } catch (const ConfigError& e) {
-    send_problem(res, 422, e.what(), e.field());
+    // Every problem of the spec, each with its field, so a client fixes them in one go.
+    json errors = json::array();
+    for (const auto& p : e.problems()) errors.push_back({{"field", p.field}, {"detail", p.reason}});
+    send_problem(res, 422, e.what(), e.field(), errors);
   } catch (const store::IdempotencyConflict& e) {
     send_problem(res, 422, e.what(), "Idempotency-Key");
   } catch (const store::StoreBusy& e) {

@@ -12,6 +12,8 @@
 #include <utility>
 #include <vector>
 
+#include "engine/core/config.h"
+
 namespace reorient::api {
 
 class ApiError : public std::runtime_error {
@@ -35,9 +37,10 @@ class ApiError : public std::runtime_error {
 /// The reason phrase used as the problem's title ("Not Found", ...).
 const char* status_title(int status);
 
-/// Writes a problem response.
+/// Writes a problem response; `errors` (an array of {field, detail}) lists every problem of
+/// an invalid spec.
 void send_problem(httplib::Response& res, int status, const std::string& detail,
-                  const std::string& field = "");
+                  const std::string& field = "", const json& errors = json());
 
 /// Maps any exception to a problem response: ApiError as given, ConfigError 422 with its field,
 /// a busy store 503, anything else 500. Never throws.

@@ -48,6 +48,7 @@ void Rule::describe_number(json* s) const {
 void Rule::describe_string(json* s) const {
   if (!choices_.empty()) (*s)["enum"] = choices_;
   if (non_empty_) (*s)["minLength"] = 1;
+  if (path_) (*s)["format"] = "path";
 }
 
 void Rule::describe_size(json* s) const {
@@ -57,6 +58,37 @@ void Rule::describe_size(json* s) const {
 }
 
 namespace config {
+
+namespace {
+void collect_paths(const json& schema, const json& value, const std::string& path,
+                   std::vector<PathField>* out) {
+  if (value.is_null() || !schema.is_object()) return;
+  const auto type = schema.find("type");
+  if (type == schema.end()) return;
+  if (*type == "object" && value.is_object()) {
+    const auto props = schema.find("properties");
+    if (props == schema.end()) return;
+    for (const auto& [name, sub] : props->items())
+      if (const auto it = value.find(name); it != value.end())
+        collect_paths(sub, *it, path + "." + name, out);
+  } else if (*type == "array" && value.is_array()) {
+    const auto items = schema.find("items");
+    if (items == schema.end()) return;
+    for (std::size_t i = 0; i < value.size(); ++i)
+      collect_paths(*items, value[i], path + "[" + std::to_string(i) + "]", out);
+  } else if (*type == "string" && value.is_string() && schema.value("format", "") == "path") {
+    if (!value.get<std::string>().empty()) out->push_back({path, value.get<std::string>()});
+  }
+}
+}  // namespace
+
+std::vector<PathField> path_fields(const json& schema, const json& config,
+                                   const std::string& path) {
+  std::vector<PathField> out;
+  collect_paths(schema, config, path, &out);
+  return out;
+}
+
 namespace detail {
 
 std::string type_name(const json& j) {
@@ -82,7 +114,8 @@ std::string format_number(double v) {
 void Reader::finish() const {
   for (auto it = j_.begin(); it != j_.end(); ++it) {
     if (std::find(used_.begin(), used_.end(), it.key()) == used_.end()) {
-      throw ConfigError(path_ + "." + it.key(), "unknown key (valid keys: " + join(used_) + ")");
+      const ConfigError e(path_ + "." + it.key(), "unknown key (valid keys: " + join(used_) + ")");
+      if (!collect(e)) throw e;
     }
   }
 }

@@ -62,6 +62,10 @@ class Rule {
   Rule& min_size(std::size_t n) { min_size_ = n; return *this; }
   Rule& max_size(std::size_t n) { max_size_ = n; return *this; }
   Rule& non_empty() { non_empty_ = true; return *this; }
+  /// The string names a file or folder that the job opens: the schema says "format": "path",
+  /// and a server confines such fields to its allowed roots (config::path_fields finds them).
+  Rule& path() { path_ = true; return *this; }
+  bool is_path() const { return path_; }
 
   /// Throws ConfigError(path, ...) if v violates a numeric bound.
   void check_number(double v, const std::string& path) const;
@@ -77,6 +81,7 @@ class Rule {
   std::vector<std::string> choices_;
   std::optional<std::size_t> min_size_, max_size_;
   bool non_empty_ = false;
+  bool path_ = false;
 };
 
 /// The (value, name) list of an enum, in declaration order (what REORIENT_ENUM_NAMES defines).
@@ -177,7 +182,36 @@ json write_value(const T& v);
 template <class T>
 json schema_value(const T& v, const char* doc, const Rule& rule);
 
-/// Reads the fields of one JSON object into a struct, tracking which keys were used.
+/// Where the Readers of one config::parse put the problems they find, so that a config with
+/// several is answered with all of them (null outside parse: the first one throws).
+inline std::vector<ConfigError::Problem>*& error_sink() {
+  thread_local std::vector<ConfigError::Problem>* sink = nullptr;
+  return sink;
+}
+/// Sets the sink for a scope (null: throw at once) and restores the previous one.
+class SinkScope {
+ public:
+  explicit SinkScope(std::vector<ConfigError::Problem>* sink) : saved_(error_sink()) {
+    error_sink() = sink;
+  }
+  ~SinkScope() { error_sink() = saved_; }
+  SinkScope(const SinkScope&) = delete;
+  SinkScope& operator=(const SinkScope&) = delete;
+
+ private:
+  std::vector<ConfigError::Problem>* saved_;
+};
+/// Records `e` in the sink; false when there is none (the caller rethrows).
+inline bool collect(const ConfigError& e) {
+  auto* sink = error_sink();
+  if (!sink) return false;
+  sink->insert(sink->end(), e.problems().begin(), e.problems().end());
+  return true;
+}
+inline std::size_t problems_so_far() { return error_sink() ? error_sink()->size() : 0; }
+
+/// Reads the fields of one JSON object into a struct, tracking which keys were used. A field
+/// that fails is recorded (error_sink) and the next field is read.
 class Reader {
  public:
   Reader(const json& j, std::string path) : j_(j), path_(std::move(path)) {}
@@ -185,18 +219,23 @@ class Reader {
   void operator()(const char* name, T& value, const char* doc = "", const Rule& rule = Rule()) {
     (void)doc;
     used_.push_back(name);
-    auto it = j_.find(name);
-    if (it == j_.end()) {
-      // Keep the default, but a default that breaks its own rule marks a required field.
-      try {
-        T copy = value;
-        read_value(write_value(value), copy, path_ + "." + name, rule);
-      } catch (const ConfigError& e) {
-        throw ConfigError(e.field(), "required (" + e.reason() + ")");
+    try {
+      auto it = j_.find(name);
+      if (it == j_.end()) {
+        // Keep the default, but a default that breaks its own rule marks a required field.
+        try {
+          SinkScope first_only(nullptr);
+          T copy = value;
+          read_value(write_value(value), copy, path_ + "." + name, rule);
+        } catch (const ConfigError& e) {
+          throw ConfigError(e.field(), "required (" + e.reason() + ")");
+        }
+        return;
       }
-      return;
+      read_value(*it, value, path_ + "." + name, rule);
+    } catch (const ConfigError& e) {
+      if (!collect(e)) throw;
     }
-    read_value(*it, value, path_ + "." + name, rule);
   }
   /// Throws for keys the struct does not have, listing the valid ones.
   void finish() const;
@@ -285,9 +324,19 @@ void read_value(const json& j, T& out, const std::string& path, const Rule& rule
   } else if constexpr (is_config<T>::value) {
     if (!j.is_object()) throw ConfigError(path, "expected object, got " + type_name(j));
     Reader r(j, path);
+    const std::size_t before = problems_so_far();
     out.visit(r);
     r.finish();
-    if constexpr (has_validate<T>::value) out.validate(path);
+    // Cross-field checks only on a struct whose fields all read.
+    if constexpr (has_validate<T>::value) {
+      if (problems_so_far() == before) {
+        try {
+          out.validate(path);
+        } catch (const ConfigError& e) {
+          if (!collect(e)) throw;
+        }
+      }
+    }
   } else {
     static_assert(sizeof(T) == 0, "unsupported config field type");
   }
@@ -365,10 +414,17 @@ json schema_value(const T& v, const char* doc, const Rule& rule) {
 }  // namespace detail
 
 /// Parse and validate a config struct from JSON. `path` prefixes every error's field path.
+/// Throws one ConfigError with every problem found (unknown keys, wrong types, broken rules,
+/// and the cross-field checks of the structs whose fields read).
 template <class C>
 C parse(const json& j, const std::string& path = "config") {
   C c{};
-  detail::read_value(j, c, path, Rule());
+  std::vector<ConfigError::Problem> problems;
+  {
+    detail::SinkScope scope(&problems);
+    detail::read_value(j, c, path, Rule());
+  }
+  if (!problems.empty()) throw ConfigError(std::move(problems));
   return c;
 }
 
@@ -384,6 +440,17 @@ json schema() {
   C c{};
   return detail::schema_value(c, "", Rule());
 }
+
+/// A field of a config that names a file (declared with Rule().path()) and its value.
+struct PathField {
+  std::string field;  ///< "config.encoder.checkpoint", "config.mesh_paths[1]"
+  std::string value;
+};
+
+/// Every non-empty path-valued field of `config` (a resolved config of the struct `schema`
+/// describes), found through the schema's "format": "path" marks, in field order.
+std::vector<PathField> path_fields(const json& schema, const json& config,
+                                   const std::string& path = "config");
 
 /// Apply one `--set` override "a.b.c=value" to `doc` (the value is parsed as JSON when it is
 /// valid JSON, otherwise taken as a string). Numeric path segments index arrays. Throws

@@ -6,23 +6,38 @@
 
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace reorient {
 
 /// Invalid user input. `field()` is the dotted path (`config.optimizer.lr`), `reason()` the
-/// message without it; what() is "field: reason".
+/// message without it; what() is "field: reason". A config with several problems throws one
+/// ConfigError listing them all (`problems()`, in field order; field() and reason() are the
+/// first's; what() is "N problems: field: reason; field: reason; ...").
 class ConfigError : public std::runtime_error {
  public:
+  struct Problem {
+    std::string field, reason;
+  };
   ConfigError(std::string field, const std::string& reason)
       : std::runtime_error(field.empty() ? reason : field + ": " + reason),
-        field_(std::move(field)),
-        reason_(reason) {}
-  const std::string& field() const { return field_; }
-  const std::string& reason() const { return reason_; }
+        problems_{{std::move(field), reason}} {}
+  /// `problems` must not be empty.
+  explicit ConfigError(std::vector<Problem> problems)
+      : std::runtime_error(describe(problems)), problems_(std::move(problems)) {}
+  const std::string& field() const { return problems_.front().field; }
+  const std::string& reason() const { return problems_.front().reason; }
+  const std::vector<Problem>& problems() const { return problems_; }
 
  private:
-  std::string field_;
-  std::string reason_;
+  static std::string describe(const std::vector<Problem>& problems) {
+    auto one = [](const Problem& p) { return p.field.empty() ? p.reason : p.field + ": " + p.reason; };
+    if (problems.size() == 1) return one(problems.front());
+    std::string out = std::to_string(problems.size()) + " problems: ";
+    for (std::size_t i = 0; i < problems.size(); ++i) out += (i ? "; " : "") + one(problems[i]);
+    return out;
+  }
+  std::vector<Problem> problems_;
 };
 
 /// A job that cannot go on (non-finite loss, missing input file, ...).

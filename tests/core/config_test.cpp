@@ -99,6 +99,31 @@ TEST(Config, ErrorsNameTheFieldPath) {
   EXPECT_EQ(error_of(R"([1,2])"), "config: expected object, got array");
 }
 
+TEST(Config, EveryProblemIsReportedAtOnceInFieldOrder) {
+  try {
+    config::parse<Train>(json::parse(
+        R"({"object":"banana","radii":[-1],"optimizer":{"lr":0,"warmup":200,"beta":1},"colour":3})"));
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    std::vector<std::string> fields;
+    for (const auto& p : e.problems()) fields.push_back(p.field);
+    // The cross-field check (warmup > 100) waits until the struct's fields read: the optimizer
+    // had a bad lr, so only the field problems are reported.
+    EXPECT_EQ(fields, (std::vector<std::string>{"config.object", "config.radii[0]",
+                                                "config.optimizer.lr", "config.optimizer.beta",
+                                                "config.colour"}));
+    EXPECT_EQ(e.field(), "config.object");
+    EXPECT_EQ(e.reason(), "must be one of [pear, peach], got \"banana\"");
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind("5 problems: config.object: must be one of", 0), 0u) << what;
+    EXPECT_NE(what.find("; config.colour: unknown key"), std::string::npos) << what;
+  }
+  // The cross-field check runs once the struct's own fields all read.
+  EXPECT_EQ(error_of(R"({"optimizer":{"warmup":200},"shuffle":1})"),
+            "config.shuffle: expected boolean, got integer 1");
+  EXPECT_EQ(error_of(R"({"optimizer":{"warmup":200}})"), "config.optimizer.warmup: too long");
+}
+
 TEST(Config, UnknownKeysAreRejected) {
   const std::string e = error_of(R"({"optimizer":{"lr":1,"momentum":0.9}})");
   EXPECT_EQ(e.rfind("config.optimizer.momentum: unknown key (valid keys: lr, warmup)", 0), 0u) << e;
@@ -188,6 +213,48 @@ TEST(ConfigEnum, ErrorsNameTheFieldAndTheChoices) {
             "config.mode: must be one of [fast, exact, careful], got \"slow\"");
   EXPECT_EQ(error(R"({"stages":["fast",3]})"), "config.stages[1]: expected string, got integer 3");
   EXPECT_EQ(error(R"({"mode":"fast"})"), "");
+}
+
+struct Files {
+  std::string label = "a";
+  std::string mesh = "m.obj";
+  std::optional<std::string> extra;
+  std::vector<std::string> more;
+  struct Inner {
+    std::string checkpoint;
+    template <class V>
+    void visit(V& v) { v("checkpoint", checkpoint, "", Rule().path()); }
+  } inner;
+  std::vector<Inner> stages = {Inner{}, Inner{}};
+  template <class V>
+  void visit(V& v) {
+    v("label", label);
+    v("mesh", mesh, "", Rule().path());
+    v("extra", extra, "", Rule().path());
+    v("more", more, "", Rule().path());
+    v("inner", inner);
+    v("stages", stages);
+  }
+};
+
+TEST(Config, PathFieldsAreFoundThroughTheSchema) {
+  const json schema = config::schema<Files>();
+  EXPECT_EQ(schema["properties"]["mesh"]["format"], "path");
+  EXPECT_EQ(schema["properties"]["more"]["items"]["format"], "path");
+  EXPECT_FALSE(schema["properties"]["label"].contains("format"));
+  Files f;
+  f.extra = "/x/e";
+  f.more = {"m1", "", "m3"};
+  f.stages[1].checkpoint = "s1.pt";
+  std::vector<std::string> got;
+  for (const auto& p : config::path_fields(schema, config::to_json(f)))
+    got.push_back(p.field + "=" + p.value);
+  // Empty strings are unset paths; the label is not a path.
+  EXPECT_EQ(got, (std::vector<std::string>{"config.mesh=m.obj", "config.extra=/x/e",
+                                           "config.more[0]=m1", "config.more[2]=m3",
+                                           "config.stages[1].checkpoint=s1.pt"}));
+  f.extra.reset();
+  EXPECT_EQ(config::path_fields(schema, config::to_json(f)).size(), 4u);  // null: no path
 }
 
 TEST(ConfigEnum, ConvertsOutsideConfigs) {
