@@ -6,7 +6,10 @@ info:
     REST API of `reorient serve`. Every experiment is a job: a kind and a JSON config, run as
     its own process. JSON unless stated. Errors are RFC 9457 problem documents
     (`application/problem+json`) with `type`, `title`, `status`, `detail` and, for validation
-    errors, the `field` path (`config.num_points`).
+    errors, the `field` path (`config.num_points`) of the first problem and `errors`, every
+    problem of the spec with its field. A job's file fields (meshes, checkpoints, datasets;
+    `"format": "path"` in a kind's schema) must lie in the server's data directory, its
+    configs/ or models/ folder or a folder given with `--allow-path`; others are refused (403).
 
     Security: the server binds 127.0.0.1 by default. With `--token T`, every request except
     `/api/health` and the dashboard files needs `Authorization: Bearer T` (read-only requests
@@ -102,8 +105,9 @@ paths:
       summary: Submit a job
       description: |
         The body is a spec. It is validated against the kind's config schema (unknown keys,
-        wrong types and out-of-range values are 422 with the field path), resolved (defaults
-        filled in) and queued. With an `Idempotency-Key`, repeating the request with the same
+        wrong types and out-of-range values are 422, every problem at once, each with its field
+        path), its file fields are checked against the allowed folders (403 naming the field
+        and the folders), resolved (defaults filled in) and queued. With an `Idempotency-Key`, repeating the request with the same
         body (compared as canonical JSON) returns the same job with 200; the same key with
         another body is 422.
       operationId: submitJob
@@ -449,6 +453,15 @@ components:
         status: {type: integer, example: 422}
         detail: {type: string, example: 'config.num_points: must be >= 1, got -1'}
         field: {type: string, example: config.num_points}
+        errors:
+          type: array
+          description: every problem of an invalid spec (422), in field order
+          items:
+            type: object
+            required: [field, detail]
+            properties:
+              field: {type: string, example: config.num_points}
+              detail: {type: string, example: 'must be >= 1, got -1'}
     State:
       type: string
       enum: [queued, running, succeeded, failed, cancelled, interrupted]

@@ -43,7 +43,7 @@ commands:
 const char* kServeHelp = R"(usage: reorient serve [--host 127.0.0.1] [--port 8080] [--data ./data]
                      [--max-jobs N] [--token T] [--public-read] [--web DIR] [--grace S]
                      [--max-streams N] [--allow-host NAME]... [--heartbeat S]
-                     [--configs DIR]
+                     [--configs DIR] [--models DIR] [--allow-path DIR]...
 
 Serves the REST API under /api and the dashboard at /. Each job runs as its own process
 (`reorient run --job ID`); jobs keep running when the server stops, and a restarted server
@@ -60,6 +60,10 @@ re-attaches to them (or marks them interrupted, resumable with POST /api/jobs/ID
   --allow-host   another name clients use for this server (Host / Origin check); repeatable
   --heartbeat    seconds between keep-alive comments on idle event streams (default 15)
   --configs      directory of preset specs listed by GET /api/presets (default: configs/)
+  --models       directory of shipped models (default: models/)
+  --allow-path   another folder whose files submitted jobs may name; repeatable. A job's
+                 path fields (meshes, checkpoints, datasets) must lie in the data directory,
+                 --configs, --models or one of these, else the submission is refused (403)
 )";
 
 const char* kRunHelp =
@@ -210,7 +214,7 @@ void on_serve_signal(int) {
 int cmd_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"host", "port", "data", "max-jobs", "token", "web", "grace", "max-streams",
-             "allow-host", "heartbeat", "configs"},
+             "allow-host", "heartbeat", "configs", "models", "allow-path"},
             {"public-read"});
   if (args.has("help")) return std::fputs(kServeHelp, stdout), 0;
   ServerOptions o;
@@ -224,6 +228,9 @@ int cmd_serve(int argc, char** argv) {
   o.web_dir = args.get("web", std::string(REORIENT_WEB_DIR) + "/dist");
   o.configs_dir = args.get(
       "configs", (std::filesystem::path(REORIENT_WEB_DIR).parent_path() / "configs").string());
+  o.models_dir = args.get(
+      "models", (std::filesystem::path(REORIENT_WEB_DIR).parent_path() / "models").string());
+  for (const auto& p : args.all("allow-path")) o.allow_paths.emplace_back(p);
   o.max_streams = args.get_int("max-streams", o.max_streams, 1, 4096);
   o.allow_hosts = args.all("allow-host");
   o.grace_s = seconds_flag(args, "grace", o.grace_s, 0, 86400);

@@ -172,6 +172,7 @@ void submit_job(App& app, const httplib::Request& req, httplib::Response& res) {
   const auto key = idempotency_key(req);
   const json doc = parse_json_body(req.body);
   const JobSpec spec = builtin_registry().validate(doc);  // ConfigError -> 422 with the field
+  app.paths.check(builtin_registry().find(spec.kind)->schema(), spec.config);  // 403 outside
   const auto created = app.store.create_job(spec, key, canonical_hash(doc));
   if (created.created) {
     app.scheduler.wake();

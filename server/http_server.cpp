@@ -106,6 +106,11 @@ void check_server_options(const ServerOptions& o) {
   if (!(o.heartbeat_s > 0)) throw std::invalid_argument("heartbeat interval must be > 0");
   if (o.public_read && o.token.empty())
     throw std::invalid_argument("--public-read only makes sense with --token");
+  for (const auto& p : o.allow_paths) {
+    std::error_code ec;
+    if (p.empty() || !std::filesystem::is_directory(p, ec))
+      throw std::invalid_argument("--allow-path " + p.string() + " is not a directory");
+  }
 }
 
 api::App::App(const ServerOptions& o)
@@ -114,7 +119,12 @@ api::App::App(const ServerOptions& o)
       hub(o.max_streams),
       scheduler(store, {o.executable, o.max_jobs, o.grace_s}, [this] { hub.notify(); }),
       security({o.host, o.port, o.token, o.public_read,
-                std::set<std::string>(o.allow_hosts.begin(), o.allow_hosts.end())}) {}
+                std::set<std::string>(o.allow_hosts.begin(), o.allow_hosts.end())}),
+      paths([&o] {
+        std::vector<std::filesystem::path> roots = {o.data_dir, o.configs_dir, o.models_dir};
+        roots.insert(roots.end(), o.allow_paths.begin(), o.allow_paths.end());
+        return roots;
+      }()) {}
 
 struct HttpServer::Impl {
   int lock_fd = -1;

@@ -17,6 +17,10 @@ struct ServerOptions {
   bool public_read = false;
   std::filesystem::path web_dir;      ///< built dashboard (web/dist); empty: embedded page
   std::filesystem::path configs_dir;  ///< preset specs (*.json) listed by GET /api/presets
+  std::filesystem::path models_dir;   ///< shipped models (jobs may read them)
+  /// Folders a submitted job's path fields may name, beside data_dir, configs_dir and
+  /// models_dir (server/path_guard.h); each must be an existing directory.
+  std::vector<std::filesystem::path> allow_paths;
   std::size_t max_body_bytes = 1 << 20;
   double grace_s = 10.0;                 ///< cancel: SIGTERM, then SIGKILL after this long
   int max_streams = 32;                  ///< concurrent SSE streams; 503 beyond

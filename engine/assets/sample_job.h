@@ -29,7 +29,7 @@ struct AssetsSampleConfig {
     v("object", object, "library object to sample (ignored when mesh_path is set)",
       Rule().one_of(object_names()));
     v("mesh_path", mesh_path, "a Wavefront OBJ file to sample instead of the library object",
-      Rule().non_empty());
+      Rule().non_empty().path());
     v("orientation", orientation,
       "orientation (w, x, y, z) applied to the object; null = uniformly random from the seed");
     v("seed", seed, "seed of the random orientation and of the surface sampling", Rule().ge(0));

@@ -42,7 +42,8 @@ struct DiagnosticsSource {
 
   template <class V>
   void visit_source(V& v) {
-    v("checkpoint", checkpoint, "encoder checkpoint (.pt written by encoder.train)");
+    v("checkpoint", checkpoint, "encoder checkpoint (.pt written by encoder.train)",
+      Rule().path());
     v("untrained", untrained, "use an untrained encoder of `preset` instead of a checkpoint");
     v("preset", preset, "architecture preset of the untrained encoder");
     v("torch_seed", torch_seed, "torch seed of the untrained encoder's initialisation");

@@ -71,9 +71,9 @@ struct EncoderEvalJobConfig {
   template <class V>
   void visit(V& v) {
     v("checkpoint", checkpoint, "encoder checkpoint (.pt written by encoder.train)",
-      Rule().non_empty());
+      Rule().non_empty().path());
     v("objects", objects, "library objects", Rule().one_of(object_names()));
-    v("mesh_paths", mesh_paths, "real meshes (OBJ) evaluated too");
+    v("mesh_paths", mesh_paths, "real meshes (OBJ) evaluated too", Rule().path());
     v("occlusion", occlusion, "how clouds are occluded");
     v("augment", augment, "jitter and shuffling");
     settings.visit(v);
@@ -135,9 +135,10 @@ struct EncoderFinetuneConfig {
   template <class V>
   void visit(V& v) {
     v("checkpoint", checkpoint, "encoder checkpoint (.pt written by encoder.train)",
-      Rule().non_empty());
+      Rule().non_empty().path());
     v("source", source, "\"rendered\" (a dataset.render file) or \"in_hand\" (simulated pairs)");
-    v("dataset", dataset, "source rendered: rendered_clouds.bin written by dataset.render");
+    v("dataset", dataset, "source rendered: rendered_clouds.bin written by dataset.render",
+      Rule().path());
     v("in_hand", in_hand, "source in_hand: the pairs, mixed mesh pairs and held-out states");
     v("epochs", epochs, "epochs over the training pairs", Rule().ge(1));
     v("pairs_per_epoch", pairs_per_epoch, "source rendered: pairs of the same object per epoch",

@@ -72,7 +72,8 @@ struct PolicyEncoderConfig {
   template <class V>
   void visit(V& v) {
     v("checkpoint", checkpoint,
-      "frozen encoder (encoder.pt of encoder.train / encoder.finetune); method \"ours\"");
+      "frozen encoder (encoder.pt of encoder.train / encoder.finetune); method \"ours\"",
+      Rule().path());
   }
 };
 
@@ -126,7 +127,7 @@ struct PolicyEvalJobConfig {
   template <class V>
   void visit(V& v) {
     v("checkpoint", checkpoint, "policy checkpoint (policy.pt of policy.train)",
-      Rule().non_empty());
+      Rule().non_empty().path());
     v("encoder", encoder,
       "\"ours\" policies: the frozen encoder (empty: the one the policy was trained with)");
     v("vision", vision, "\"ours\" policies: cameras, sensor and clouds");

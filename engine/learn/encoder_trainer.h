@@ -77,7 +77,8 @@ struct EncoderTrainConfig {
     v("encoder", encoder, "explicit encoder architecture; null = the preset");
     v("objects", objects, "library objects to train on (one encoder for all)",
       Rule().one_of(object_names()));
-    v("mesh_paths", mesh_paths, "real meshes (Wavefront OBJ, e.g. YCB textured.obj) added to the objects");
+    v("mesh_paths", mesh_paths, "real meshes (Wavefront OBJ, e.g. YCB textured.obj) added to the objects",
+      Rule().path());
     v("epochs", epochs, "training epochs", Rule().ge(1));
     v("pairs_per_object", pairs_per_object, "pairs per object per epoch", Rule().ge(1));
     v("angle_bins", angle_bins, "relative-angle bins over [0, pi]; pairs are spread evenly",

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
 namespace reorient {
 namespace {
 
@@ -109,6 +111,50 @@ TEST(Registry, BuiltinKindsValidateTheirOwnDefaults) {
     }
     EXPECT_NO_THROW(r.validate(s.to_json())) << name << ": resolved spec must re-validate";
   }
+}
+
+// Every free-text string field of every kind: those that name files must say so (Rule().path()),
+// or a server would let a job open them anywhere (server/path_guard.h). A new string field
+// fails here until it is declared a path or added to the reviewed list of names that are not.
+void string_fields(const json& s, const std::string& at, std::vector<std::string>* paths,
+                   std::vector<std::string>* others) {
+  const std::string type = s.value("type", "");
+  if (type == "object") {
+    for (const auto& [k, sub] : s["properties"].items()) string_fields(sub, at + "." + k, paths, others);
+  } else if (type == "array") {
+    string_fields(s["items"], at + "[]", paths, others);
+  } else if (type == "string" && !s.contains("enum")) {
+    (s.value("format", "") == "path" ? paths : others)->push_back(at);
+  }
+}
+
+TEST(Registry, EveryFileFieldIsDeclaredAPath) {
+  const std::set<std::string> not_paths = {
+      "config.label",                           // a title
+      "config.rig.cameras[].name",              // a camera's label
+      "config.vision.rig.cameras[].name",       // the same, in the vision config
+      "config.in_hand.vision.rig.cameras[].name",
+      "config.env.task.object",                 // a library object name (checked at run time)
+      "config.objects[]",                       // library object names
+  };
+  std::set<std::string> declared;
+  for (const auto& name : builtin_registry().names()) {
+    std::vector<std::string> paths, others;
+    string_fields(builtin_registry().find(name)->schema(), "config", &paths, &others);
+    for (const auto& f : others)
+      EXPECT_TRUE(not_paths.count(f)) << name << ": " << f
+                                      << " is a free string: declare it Rule().path() if it names "
+                                         "a file, else add it to this test's reviewed list";
+    for (const auto& f : paths) declared.insert(name + " " + f);
+  }
+  // The file fields known today (a path mark that goes missing fails too).
+  for (const char* f :
+       {"assets.sample config.mesh_path", "encoder.train config.mesh_paths[]",
+        "encoder.eval config.checkpoint", "encoder.eval config.mesh_paths[]",
+        "encoder.finetune config.checkpoint", "encoder.finetune config.dataset",
+        "diagnostics.sweep config.checkpoint", "policy.train config.encoder.checkpoint",
+        "policy.eval config.checkpoint", "policy.eval config.encoder.checkpoint"})
+    EXPECT_TRUE(declared.count(f)) << f;
 }
 
 }  // namespace

@@ -157,6 +157,16 @@ TEST_F(Hostile, EveryBadRequestIsAClear4xxProblemAndTheServerStaysUp) {
   auto r = post(R"({"kind":"assets.sample","config":{"num_points":"many"}})");
   ASSERT_TRUE(r);
   EXPECT_EQ(json::parse(r->body)["field"], "config.num_points");
+  // Every problem of a spec at once, each with its field.
+  r = post(R"({"kind":"assets.sample","config":{"num_points":-1,"seed":"x","colour":1}})");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422);
+  const json many = json::parse(r->body);
+  std::vector<std::string> fields;
+  for (const auto& e : many["errors"]) fields.push_back(e["field"]);
+  EXPECT_EQ(fields, (std::vector<std::string>{"config.seed", "config.num_points", "config.colour"}))
+      << r->body;
+  EXPECT_EQ(many["field"], "config.seed");  // the first, in the config's field order
 
   // Ids, routes and methods.
   expect(c.Get("/api/jobs/abc"), 400, "non-numeric id");
@@ -249,6 +259,89 @@ TEST_F(Hostile, EveryBadRequestIsAClear4xxProblemAndTheServerStaysUp) {
   ASSERT_TRUE(health);
   EXPECT_EQ(health->status, 200);
   EXPECT_EQ(json::parse(health->body)["status"], "ok");
+}
+
+// Where a path field sits in a kind's schema: object keys, "[]" for an element of an array.
+void path_slots(const json& s, std::vector<std::string> at,
+                std::vector<std::vector<std::string>>* out) {
+  const std::string type = s.value("type", "");
+  if (type == "object") {
+    for (const auto& [k, sub] : s["properties"].items()) {
+      auto next = at;
+      next.push_back(k);
+      path_slots(sub, next, out);
+    }
+  } else if (type == "array") {
+    at.push_back("[]");
+    path_slots(s["items"], at, out);
+  } else if (type == "string" && s.value("format", "") == "path") {
+    out->push_back(at);
+  }
+}
+
+// Sets the slot to `value` in `config` (an array slot becomes a one-element array) and returns
+// its field path as errors name it.
+std::string set_slot(json* config, const std::vector<std::string>& slot, const std::string& value) {
+  std::string field = "config";
+  json* at = config;
+  for (std::size_t i = 0; i < slot.size(); ++i) {
+    if (slot[i] == "[]") {
+      EXPECT_EQ(i + 1, slot.size()) << "only arrays of paths are filled by this test";
+      *at = json::array({value});
+      return field + "[0]";
+    }
+    field += "." + slot[i];
+    if (!at->is_object()) *at = json::object();
+    at = &(*at)[slot[i]];
+  }
+  *at = value;
+  return field;
+}
+
+TEST_F(Hostile, JobsMayNameOnlyFilesInsideTheAllowedFolders) {
+  auto c = server_->client();
+  const fs::path inside = *dir_ / "models_of_the_test";
+  fs::create_directories(inside);
+  fs::create_symlink("/etc", *dir_ / "etc_link");
+  const std::vector<std::pair<std::string, std::string>> outside = {
+      {"/etc/passwd", "an absolute path"},
+      {(*dir_ / "../../etc/passwd").string(), "dot-dot out of an allowed folder"},
+      {(*dir_ / "etc_link/passwd").string(), "a symlink out of an allowed folder"},
+      {"../../../../../../../../etc/passwd", "a relative path"},
+  };
+  auto r = c.Get("/api/kinds");
+  ASSERT_TRUE(r && r->status == 200);
+  int fields = 0;
+  for (const auto& k : json::parse(r->body)) {
+    std::vector<std::vector<std::string>> slots;
+    path_slots(k["schema"], {}, &slots);
+    // Every path field at an allowed file first, so only the one under test is refused.
+    json base = k["defaults"];
+    for (const auto& slot : slots) set_slot(&base, slot, (inside / "file.bin").string());
+    for (const auto& slot : slots) {
+      for (const auto& [bad, what] : outside) {
+        json config = base;
+        const std::string field = set_slot(&config, slot, bad);
+        const json spec = {{"kind", k["kind"]}, {"config", config}};
+        auto res = c.Post("/api/jobs", spec.dump(), "application/json");
+        const std::string label = k["kind"].get<std::string>() + " " + field + ": " + what;
+        expect(res, 403, label);
+        if (!res) continue;
+        const json p = json::parse(res->body, nullptr, false);
+        EXPECT_EQ(p.value("field", ""), field) << label;
+        EXPECT_NE(p.value("detail", "").find("--allow-path"), std::string::npos) << res->body;
+      }
+      ++fields;
+    }
+  }
+  EXPECT_GE(fields, 10);  // the kinds' file fields (tests/jobs/registry_test.cpp lists them)
+  // Inside: a mesh in the test's folder is accepted (and the job runs).
+  write_file_atomic(inside / "cube.obj", cube_obj());
+  const auto id = submit(c, {{"kind", "assets.sample"},
+                             {"config", {{"mesh_path", (inside / "cube.obj").string()},
+                                         {"num_points", 50}}}});
+  EXPECT_TRUE(wait_state(c, id, "succeeded"));
+  EXPECT_EQ(get_json(c, "/api/health")["status"], "ok");
 }
 
 TEST(ServerAuth, TokenGuardsEveryRequestButHealthAndThePage) {

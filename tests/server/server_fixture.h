@@ -87,7 +87,7 @@ class MeshGate {
   fs::path path_;
 };
 
-/// `reorient serve --port 0 --data DIR ...` as a child; the port is read from its first line.
+/// `reorient serve --port 0 --data DIR --allow-path DIR/.. ...` as a child; the port is read from its first line.
 class ServerProcess {
  public:
   ServerProcess(fs::path data, std::vector<std::string> extra = {})
@@ -102,8 +102,9 @@ class ServerProcess {
   void start() {
     int out[2];
     if (::pipe(out) != 0) throw std::runtime_error("pipe");
-    std::vector<std::string> args = {REORIENT_BINARY, "serve",       "--port", "0",
-                                     "--data",        data_.string()};
+    // The test's own folder (the data directory's parent) holds its meshes and gates.
+    std::vector<std::string> args = {REORIENT_BINARY, "serve", "--port", "0", "--data",
+                                     data_.string(), "--allow-path", data_.parent_path().string()};
     args.insert(args.end(), extra_.begin(), extra_.end());
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
