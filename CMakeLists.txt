@@ -102,4 +102,25 @@ if(REORIENT_BUILD_TESTS)
            COMMAND ${REORIENT_NPM} --prefix ${CMAKE_SOURCE_DIR}/web test)
   set_tests_properties(browser.dashboard PROPERTIES TIMEOUT 600
     ENVIRONMENT "REORIENT_BINARY=$<TARGET_FILE:reorient>")
+  # The parsers of untrusted bytes under libFuzzer + ASan + UBSan (fuzz/CMakeLists.txt, built with
+  # clang++ as its own project): each regression input replayed, then a short fuzz run from the
+  # seed corpus (REORIENT_FUZZ_SECONDS per target; fuzz/run.sh runs longer ones by hand).
+  find_program(REORIENT_CLANGXX NAMES clang++ clang++-14)
+  set(REORIENT_FUZZ_SECONDS 15 CACHE STRING "seconds of fuzzing per parser in ctest")
+  if(REORIENT_CLANGXX)
+    include(ExternalProject)
+    ExternalProject_Add(reorient_fuzzers
+      SOURCE_DIR ${CMAKE_SOURCE_DIR}/fuzz
+      BINARY_DIR ${CMAKE_BINARY_DIR}/fuzz
+      CMAKE_ARGS -DCMAKE_CXX_COMPILER=${REORIENT_CLANGXX} -DREORIENT_SOURCE_DIR=${CMAKE_SOURCE_DIR}
+      INSTALL_COMMAND ""
+      BUILD_ALWAYS ON)
+    foreach(t cloud_codec ply obj config)
+      add_test(NAME fuzz.${t} COMMAND ${CMAKE_SOURCE_DIR}/fuzz/run.sh
+               ${CMAKE_BINARY_DIR}/fuzz/fuzz_${t} ${t} ${REORIENT_FUZZ_SECONDS})
+      set_tests_properties(fuzz.${t} PROPERTIES TIMEOUT 300)
+    endforeach()
+  else()
+    message(STATUS "clang++ not found: the fuzz tests (fuzz/) are not built")
+  endif()
 endif()

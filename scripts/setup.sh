@@ -17,6 +17,8 @@ APT_PACKAGES=(
   libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev libssl-dev zlib1g-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev python3 python3-torch wrk
+  # fuzzing the parsers (libFuzzer, ASan and UBSan come with clang)
+  clang
   # browser tests (Node.js/npm are checked by command below: some images ship NodeSource's
   # nodejs, which bundles npm and conflicts with Debian's npm package)
   chromium
