@@ -19,7 +19,6 @@
 #include "engine/jobs/vision_vec_env.h"
 #include "engine/geometry/cloud_codec.h"
 #include "engine/geometry/so3.h"
-#include "engine/learn/checkpoint.h"
 #include "engine/learn/frozen_encoder_input.h"
 #include "engine/eval/policy_eval.h"
 #include "engine/learn/policy_checkpoint.h"
