@@ -290,6 +290,16 @@ test('a 422 answer is shown on the field it names', { timeout: 30000 }, async (t
   assert.equal(await page.locator('.field.invalid').count(), 1, 'only that field is marked');
   assert.match(page.url(), /#\/submit/, 'the page stays on the form');
 
+  // the real server answers with every problem at once: each lands on its own field
+  if (REAL) {
+    await page.locator('[data-field="config.seed"] input').fill('-5');
+    await page.click('#submit-button');
+    await page.waitForSelector('[data-field="config.seed"].invalid', { timeout: 10000 });
+    assert.equal(await page.locator('.field.invalid').count(), 2, 'both bad fields are marked');
+    assert.ok(await page.locator('[data-field="config.num_points"]').evaluate((el) => el.classList.contains('invalid')));
+    assert.match(await page.locator('.banner.error').textContent(), /config\.seed, config\.num_points/);
+  }
+
   // a nested field path (config.optimizer.lr) lands on the nested field
   const kinds = await (await page.request.get(new URL('/api/kinds', server.url).href)).json();
   const nested = kinds.find((k) => k.schema?.properties?.optimizer?.properties?.lr);

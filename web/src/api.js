@@ -10,7 +10,7 @@ const TOKEN_KEY = 'reorient.token';
 export class ApiError extends Error {
   /**
    * @param {number} status HTTP status (0: network failure)
-   * @param {{title?: string, detail?: string, field?: string}} problem
+   * @param {{title?: string, detail?: string, field?: string, errors?: {field: string, detail: string}[]}} problem
    */
   constructor(status, problem) {
     const p = problem || {};
@@ -19,6 +19,10 @@ export class ApiError extends Error {
     this.title = p.title || '';
     this.detail = p.detail || '';
     this.field = typeof p.field === 'string' ? p.field : '';
+    /** every problem of an invalid spec (the server's `errors`), each with its field */
+    this.errors = Array.isArray(p.errors)
+      ? p.errors.filter((x) => x && typeof x.field === 'string').map((x) => ({ field: x.field, detail: String(x.detail ?? '') }))
+      : [];
   }
 }
 

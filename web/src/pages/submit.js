@@ -164,10 +164,14 @@ export function mountSubmit(root, params) {
       location.hash = `#/jobs/${encodeURIComponent(String(id))}`;
     } catch (e) {
       if (!alive) return;
-      if (e instanceof ApiError && e.field) {
-        const message = e.detail || e.title;
-        const shown = showFieldError(e.field, message);
-        showBanner(shown ? `${e.title || 'Invalid configuration'}: ${e.field}` : `${e.field}: ${message}`);
+      if (e instanceof ApiError && (e.errors.length || e.field)) {
+        // every problem on its field; those without a field on the form go in the banner
+        const list = e.errors.length ? e.errors : [{ field: e.field, detail: e.detail || e.title }];
+        const unshown = list.filter((p) => !showFieldError(p.field, p.detail || e.title));
+        const head = e.title || 'Invalid configuration';
+        showBanner(unshown.length
+          ? `${head}: ${unshown.map((p) => `${p.field}: ${p.detail}`).join('; ')}`
+          : `${head}: ${list.map((p) => p.field).join(', ')}`);
       } else {
         showBanner(e instanceof ApiError && e.status ? `${e.status} ${e.title}${e.detail ? `: ${e.detail}` : ''}` : String(e.message || e));
       }
