@@ -4,6 +4,8 @@ JOBS ?= $(shell nproc)
 HOST ?= 127.0.0.1
 PORT ?= 8080
 DATA ?= data
+# where `reorient run --out` puts command-line runs: server jobs may read their files too
+RUNS ?= runs
 
 .PHONY: all setup configure build run test bench clean
 
@@ -22,7 +24,8 @@ build: configure
 	npm --prefix web run build --silent
 
 run: build
-	$(BUILD)/reorient serve --host $(HOST) --port $(PORT) --data $(DATA)
+	mkdir -p $(RUNS)
+	$(BUILD)/reorient serve --host $(HOST) --port $(PORT) --data $(DATA) --allow-path $(RUNS)
 
 test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
