@@ -44,6 +44,7 @@ const char* kServeHelp = R"(usage: reorient serve [--host 127.0.0.1] [--port 808
                      [--max-jobs N] [--token T] [--public-read] [--web DIR] [--grace S]
                      [--max-streams N] [--allow-host NAME]... [--heartbeat S]
                      [--configs DIR] [--models DIR] [--allow-path DIR]...
+                     [--job-wall S] [--job-memory MB] [--job-disk MB]
 
 Serves the REST API under /api and the dashboard at /. Each job runs as its own process
 (`reorient run --job ID`); jobs keep running when the server stops, and a restarted server
@@ -64,6 +65,12 @@ re-attaches to them (or marks them interrupted, resumable with POST /api/jobs/ID
   --allow-path   another folder whose files submitted jobs may name; repeatable. A job's
                  path fields (meshes, checkpoints, datasets) must lie in the data directory,
                  --configs, --models or one of these, else the submission is refused (403)
+  --job-wall     seconds a job may run; then it is stopped like a cancel and ends failed
+                 naming the limit (default 0: no limit)
+  --job-memory   MiB of address space per job process; an allocation beyond fails the job
+                 with a message naming the limit (default 0: no limit)
+  --job-disk     MiB a job's run directory may hold (and any one file it writes); past it the
+                 job is killed and ends failed naming the limit (default 0: no limit)
 )";
 
 const char* kRunHelp =
@@ -214,7 +221,8 @@ void on_serve_signal(int) {
 int cmd_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"host", "port", "data", "max-jobs", "token", "web", "grace", "max-streams",
-             "allow-host", "heartbeat", "configs", "models", "allow-path"},
+             "allow-host", "heartbeat", "configs", "models", "allow-path", "job-wall",
+             "job-memory", "job-disk"},
             {"public-read"});
   if (args.has("help")) return std::fputs(kServeHelp, stdout), 0;
   ServerOptions o;
@@ -235,6 +243,9 @@ int cmd_serve(int argc, char** argv) {
   o.allow_hosts = args.all("allow-host");
   o.grace_s = seconds_flag(args, "grace", o.grace_s, 0, 86400);
   o.heartbeat_s = seconds_flag(args, "heartbeat", o.heartbeat_s, 0.05, 3600);
+  o.job_wall_s = seconds_flag(args, "job-wall", 0, 0, 365.0 * 86400);
+  o.job_memory_mb = static_cast<std::uint64_t>(args.get_int("job-memory", 0, 0, 1 << 24));
+  o.job_disk_mb = static_cast<std::uint64_t>(args.get_int("job-disk", 0, 0, 1 << 30));
   try {
     check_server_options(o);
   } catch (const std::invalid_argument& e) {

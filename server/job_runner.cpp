@@ -1,9 +1,12 @@
 #include "server/job_runner.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <csignal>
 #include <cstdio>
+#include <new>
+#include <string>
 
 #include "engine/jobs/registry.h"
 #include "server/store.h"
@@ -13,6 +16,20 @@ namespace reorient {
 namespace {
 
 void on_stop_signal(int) { RunDirContext::request_stop(); }
+
+/// The failure message, naming the server's memory limit when an allocation failed under one.
+std::string failure_message(const std::exception& e) {
+  std::string msg = e.what();
+  struct rlimit r {};
+  const bool limited = ::getrlimit(RLIMIT_AS, &r) == 0 && r.rlim_cur != RLIM_INFINITY;
+  const bool alloc = dynamic_cast<const std::bad_alloc*>(&e) != nullptr ||
+                     msg.find("alloc") != std::string::npos;
+  if (limited && alloc)
+    msg = "out of memory: " + msg + " (the server limits a job to " +
+          std::to_string(static_cast<unsigned long long>(r.rlim_cur >> 20)) +
+          " MiB of address space, --job-memory)";
+  return msg;
+}
 
 }  // namespace
 
@@ -62,9 +79,10 @@ int run_job_process(std::int64_t job_id, const std::filesystem::path& data_dir) 
   try {
     kind->run(spec.config, ctx);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "reorient: job failed: %s\n", e.what());
+    const std::string msg = failure_message(e);
+    std::fprintf(stderr, "reorient: job failed: %s\n", msg.c_str());
     std::fflush(stderr);
-    ctx.finish(State::kFailed, e.what(), 1);
+    ctx.finish(State::kFailed, msg, 1);
     return 1;
   }
   const bool stopped = ctx.should_stop();

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
@@ -35,7 +36,7 @@ std::filesystem::path self_executable() {
 
 pid_t spawn_job_process(const std::filesystem::path& exe, std::int64_t job_id,
                         const std::filesystem::path& data_dir,
-                        const std::filesystem::path& log_path) {
+                        const std::filesystem::path& log_path, const JobLimits& limits) {
   std::filesystem::create_directories(log_path.parent_path());
   const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (log_fd < 0)
@@ -75,6 +76,16 @@ pid_t spawn_job_process(const std::filesystem::path& exe, std::int64_t job_id,
     sigset_t none;
     sigemptyset(&none);
     ::sigprocmask(SIG_SETMASK, &none, nullptr);
+    if (limits.memory_mb > 0) {
+      const rlim_t bytes = static_cast<rlim_t>(limits.memory_mb) << 20;
+      const struct rlimit r = {bytes, bytes};
+      ::setrlimit(RLIMIT_AS, &r);
+    }
+    if (limits.disk_mb > 0) {
+      const rlim_t bytes = static_cast<rlim_t>(limits.disk_mb) << 20;
+      const struct rlimit r = {bytes, bytes};
+      ::setrlimit(RLIMIT_FSIZE, &r);
+    }
     ::execv(argv[0], const_cast<char* const*>(argv.data()));
     ssize_t ignored = ::write(STDERR_FILENO, exec_failed, std::strlen(exec_failed));
     (void)ignored;
@@ -87,6 +98,21 @@ pid_t spawn_job_process(const std::filesystem::path& exe, std::int64_t job_id,
   ::close(log_fd);
   if (null_fd >= 0) ::close(null_fd);
   return pid;
+}
+
+std::uint64_t directory_bytes(const std::filesystem::path& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  std::uint64_t total = 0;
+  fs::recursive_directory_iterator it(dir, fs::directory_options::skip_permission_denied, ec), end;
+  for (; !ec && it != end; it.increment(ec)) {
+    std::error_code e2;
+    if (it->is_regular_file(e2) && !it->is_symlink(e2)) {
+      const auto n = it->file_size(e2);
+      if (!e2) total += n;
+    }
+  }
+  return total;
 }
 
 bool is_job_process(pid_t pid, std::int64_t job_id) {

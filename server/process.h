@@ -14,11 +14,24 @@ namespace reorient {
 /// This executable (/proc/self/exe).
 std::filesystem::path self_executable();
 
-/// Starts the job process; returns its pid. Throws std::runtime_error when fork or the log file
-/// fail (an exec failure shows as exit status 127 with the reason in the log).
+/// What the server allows one job process (0: no limit). Memory is the process's address
+/// space (RLIMIT_AS: a larger allocation fails inside the job, which then fails with its
+/// message); disk is what its run directory may hold (the scheduler measures it) and the size
+/// of any one file it writes (RLIMIT_FSIZE); wall time is enforced by the scheduler.
+struct JobLimits {
+  double wall_s = 0;
+  std::uint64_t memory_mb = 0;
+  std::uint64_t disk_mb = 0;
+};
+
+/// Starts the job process under `limits`; returns its pid. Throws std::runtime_error when fork
+/// or the log file fail (an exec failure shows as exit status 127 with the reason in the log).
 pid_t spawn_job_process(const std::filesystem::path& exe, std::int64_t job_id,
                         const std::filesystem::path& data_dir,
-                        const std::filesystem::path& log_path);
+                        const std::filesystem::path& log_path, const JobLimits& limits = {});
+
+/// Bytes of the regular files under `dir` (symlinks not followed); 0 when it is unreadable.
+std::uint64_t directory_bytes(const std::filesystem::path& dir);
 
 /// True when `pid` is alive (not a zombie) and its command line is `... run --job <id> ...`.
 bool is_job_process(pid_t pid, std::int64_t job_id);

@@ -4,6 +4,8 @@
 #include <sys/wait.h>
 
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include "server/process.h"
 
@@ -91,8 +93,51 @@ void Scheduler::loop() {
 
 void Scheduler::tick() {
   reap();
+  enforce_limits();
   enforce_cancels();
   start_queued();
+}
+
+void Scheduler::enforce_limits() {
+  const JobLimits& lim = options_.limits;
+  if (lim.wall_s <= 0 && lim.disk_mb == 0) return;
+  const auto now = std::chrono::steady_clock::now();
+  const auto grace = std::chrono::duration<double>(options_.grace_s);
+  std::vector<std::int64_t> measure;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (auto& [id, c] : children_) {
+      if (!c.limit.empty()) {  // being stopped: SIGKILL once the grace period is over
+        if (!c.killed && c.term_sent && now - *c.term_sent >= grace) {
+          if (::kill(-c.pid, SIGKILL) != 0) ::kill(c.pid, SIGKILL);
+          c.killed = true;
+        }
+        continue;
+      }
+      if (lim.wall_s > 0 && now - c.started >= std::chrono::duration<double>(lim.wall_s)) {
+        char buf[96];
+        std::snprintf(buf, sizeof buf, "wall-time limit of %g s (--job-wall)", lim.wall_s);
+        c.limit = buf;
+        if (::kill(-c.pid, SIGTERM) != 0) ::kill(c.pid, SIGTERM);
+        c.term_sent = now;
+      } else if (lim.disk_mb > 0 && now - c.disk_checked >= std::chrono::milliseconds(500)) {
+        c.disk_checked = now;
+        measure.push_back(id);
+      }
+    }
+  }
+  for (const auto id : measure) {
+    const std::uint64_t bytes = directory_bytes(store_.run_dir(id));
+    if (bytes <= (lim.disk_mb << 20)) continue;
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = children_.find(id);
+    if (it == children_.end() || !it->second.limit.empty()) continue;
+    Child& c = it->second;
+    c.limit = "disk limit of " + std::to_string(lim.disk_mb) +
+              " MiB (--job-disk): its run directory held " + std::to_string(bytes >> 20) + " MiB";
+    if (::kill(-c.pid, SIGKILL) != 0) ::kill(c.pid, SIGKILL);
+    c.killed = true;
+  }
 }
 
 void Scheduler::reap() {
@@ -139,6 +184,15 @@ void Scheduler::on_exit(std::int64_t id, const Child& c, std::optional<int> wait
   auto job = store_.job(id);
   if (!job) return;  // deleted meanwhile
   const auto tail = log_tail(store_.run_dir(id) / "log.txt");
+  if (!c.limit.empty() && job->state != State::kSucceeded && job->state != State::kFailed) {
+    // Stopped by the scheduler: failed, naming the limit (the job may have recorded its own
+    // cooperative stop as `cancelled`).
+    f.state = State::kFailed;
+    f.error = "stopped by the server: the job passed its " + c.limit;
+    f.log_tail = tail;
+    store_.finish(id, {State::kRunning, State::kCancelled}, f);
+    return;
+  }
   if (job->state != State::kRunning) {
     // The job process recorded its result; add what only the parent knows.
     if (job->state == State::kFailed) f.log_tail = tail;
@@ -156,7 +210,10 @@ void Scheduler::on_exit(std::int64_t id, const Child& c, std::optional<int> wait
   } else {
     f.state = State::kFailed;
     f.log_tail = tail;
-    if (f.signal)
+    if (f.signal && *f.signal == SIGXFSZ && options_.limits.disk_mb > 0)
+      f.error = "stopped: the job wrote a file past the disk limit of " +
+                std::to_string(options_.limits.disk_mb) + " MiB (--job-disk)";
+    else if (f.signal)
       f.error = "job process killed by signal " + std::to_string(*f.signal) + " (" +
                 strsignal(*f.signal) + ")";
     else if (f.exit_status)
@@ -208,7 +265,7 @@ void Scheduler::start_queued() {
     try {
       Child c;
       c.pid = spawn_job_process(options_.executable, id, store_.data_dir(),
-                                store_.run_dir(id) / "log.txt");
+                                store_.run_dir(id) / "log.txt", options_.limits);
       store_.set_pid(id, c.pid);
       std::lock_guard<std::mutex> lock(mu_);
       children_[id] = c;

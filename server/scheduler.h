@@ -7,6 +7,9 @@
 //    `cancelled` itself; a killed one is recorded `cancelled` by the scheduler.
 //  * a job process that dies without recording its result is `failed` with its exit status /
 //    signal and the tail of its log.
+//  * limits (Options::limits): past its wall time a job is stopped like a cancel (SIGTERM, the
+//    grace period, SIGKILL); past its disk limit it is killed at once; either way it ends
+//    `failed` with the limit named. The memory limit acts inside the job (allocations fail).
 //  * restart: jobs the store has `running` are re-attached when their recorded pid is alive and
 //    is that job's process (/proc/<pid>/cmdline); their end is detected by pid liveness and the
 //    state the job process writes. Otherwise they become `interrupted` (resumable).
@@ -24,6 +27,7 @@
 #include <optional>
 #include <thread>
 
+#include "server/process.h"
 #include "server/store.h"
 
 namespace reorient {
@@ -35,6 +39,7 @@ class Scheduler {
     int max_jobs = 1;
     double grace_s = 10.0;  ///< SIGTERM -> SIGKILL delay on cancel
     std::chrono::milliseconds tick{100};
+    JobLimits limits;       ///< what each job process may use (server/process.h)
   };
 
   /// `on_change` is called (from the scheduler thread) after the scheduler wrote events.
@@ -59,6 +64,9 @@ class Scheduler {
     bool own = true;  ///< our child (waitpid) or re-attached after a restart (pid liveness)
     std::optional<std::chrono::steady_clock::time_point> term_sent;
     bool killed = false;
+    std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
+    std::chrono::steady_clock::time_point disk_checked = started;
+    std::string limit;  ///< the limit it passed (set when the scheduler stops it), else empty
   };
 
   void recover();
@@ -66,6 +74,7 @@ class Scheduler {
   void tick();
   void reap();
   void enforce_cancels();
+  void enforce_limits();
   void start_queued();
   void on_exit(std::int64_t id, const Child& c, std::optional<int> wait_status);
 

@@ -1,5 +1,6 @@
 // Job lifecycle on a real server: cancel (cooperative and after the grace period), the FIFO
 // queue, a server killed mid-job (re-attach, or interrupted + resume).
+#include "server/process.h"
 #include "tests/server/server_fixture.h"
 
 namespace reorient::testing {
@@ -62,6 +63,53 @@ TEST(ServerLifecycle, CancelOfAStuckJobKillsItAfterTheGracePeriod) {
   r = c.Post(("/api/jobs/" + std::to_string(id) + "/cancel").c_str());
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 409);
+  fs::remove_all(d);
+}
+
+// The server's per-job limits: a job past one ends `failed` naming it, and the server (and
+// the next job) go on.
+TEST(ServerLimits, RunawayJobsAreStoppedAtTheirLimitsAndTheServerStaysHealthy) {
+  const fs::path d = temp_dir("limits");
+  auto error_of = [](httplib::Client& c, std::int64_t id) {
+    const json job = get_json(c, "/api/jobs/" + std::to_string(id));
+    return job["error"].is_string() ? job["error"].get<std::string>() : std::string();
+  };
+  {  // wall time: a job stuck in open() (never fed) cannot stop itself; SIGKILL after the grace
+    ServerProcess server(d / "data_wall", {"--job-wall", "1", "--grace", "1"});
+    auto c = server.client();
+    MeshGate gate(d / "never.obj");
+    const auto t0 = Clock::now();
+    const auto id = submit(c, gated_spec(gate));
+    ASSERT_TRUE(wait_state(c, id, "failed", 20));
+    const double took = std::chrono::duration<double>(Clock::now() - t0).count();
+    EXPECT_GE(took, 1.0);
+    EXPECT_LT(took, 12.0);
+    EXPECT_NE(error_of(c, id).find("wall-time limit of 1 s"), std::string::npos) << error_of(c, id);
+    EXPECT_EQ(get_json(c, "/api/health")["status"], "ok");
+  }
+  {  // disk: a million points as an ASCII PLY (tens of MiB) against a 1 MiB limit
+    ServerProcess server(d / "data_disk", {"--job-disk", "1"});
+    auto c = server.client();
+    const auto id = submit(c, {{"kind", "assets.sample"},
+                               {"config", {{"num_points", 1000000}, {"ply_format", "ascii"}}}});
+    ASSERT_TRUE(wait_state(c, id, "failed", 60));
+    EXPECT_NE(error_of(c, id).find("disk limit of 1 MiB"), std::string::npos) << error_of(c, id);
+    EXPECT_LT(directory_bytes(d / "data_disk/runs" / std::to_string(id)), 4u << 20);
+    EXPECT_EQ(get_json(c, "/api/health")["status"], "ok");
+    // a job within the limit still runs
+    const auto ok = submit(c, {{"kind", "assets.sample"}, {"config", {{"num_points", 100}}}});
+    EXPECT_TRUE(wait_state(c, ok, "succeeded", 60)) << error_of(c, ok);
+  }
+  {  // memory: a billion envs' state allocated up front, against 4 GiB of address space
+    ServerProcess server(d / "data_mem", {"--job-memory", "4096"});
+    auto c = server.client();
+    const auto id = submit(c, {{"kind", "ppo.classic"}, {"config", {{"env", {{"num_envs", 1000000000}}}}}});
+    ASSERT_TRUE(wait_state(c, id, "failed", 120));
+    const std::string e = error_of(c, id);
+    EXPECT_NE(e.find("out of memory"), std::string::npos) << e;
+    EXPECT_NE(e.find("4096 MiB"), std::string::npos) << e;
+    EXPECT_EQ(get_json(c, "/api/health")["status"], "ok");
+  }
   fs::remove_all(d);
 }
 
