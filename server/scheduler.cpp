@@ -14,6 +14,13 @@ namespace reorient {
 using store::Finish;
 using store::State;
 
+namespace {
+/// Sends `sig` to the job's process group, or to the process when the group is gone.
+void signal_job(pid_t pid, int sig) {
+  if (::kill(-pid, sig) != 0) ::kill(pid, sig);
+}
+}  // namespace
+
 Scheduler::Scheduler(store::Store& store, Options options, std::function<void()> on_change)
     : store_(store), options_(std::move(options)), on_change_(std::move(on_change)) {}
 
@@ -109,7 +116,7 @@ void Scheduler::enforce_limits() {
     for (auto& [id, c] : children_) {
       if (!c.limit.empty()) {  // being stopped: SIGKILL once the grace period is over
         if (!c.killed && c.term_sent && now - *c.term_sent >= grace) {
-          if (::kill(-c.pid, SIGKILL) != 0) ::kill(c.pid, SIGKILL);
+          signal_job(c.pid, SIGKILL);
           c.killed = true;
         }
         continue;
@@ -118,7 +125,7 @@ void Scheduler::enforce_limits() {
         char buf[96];
         std::snprintf(buf, sizeof buf, "wall-time limit of %g s (--job-wall)", lim.wall_s);
         c.limit = buf;
-        if (::kill(-c.pid, SIGTERM) != 0) ::kill(c.pid, SIGTERM);
+        signal_job(c.pid, SIGTERM);
         c.term_sent = now;
       } else if (lim.disk_mb > 0 && now - c.disk_checked >= std::chrono::milliseconds(500)) {
         c.disk_checked = now;
@@ -135,7 +142,7 @@ void Scheduler::enforce_limits() {
     Child& c = it->second;
     c.limit = "disk limit of " + std::to_string(lim.disk_mb) +
               " MiB (--job-disk): its run directory held " + std::to_string(bytes >> 20) + " MiB";
-    if (::kill(-c.pid, SIGKILL) != 0) ::kill(c.pid, SIGKILL);
+    signal_job(c.pid, SIGKILL);
     c.killed = true;
   }
 }
@@ -242,10 +249,10 @@ void Scheduler::enforce_cancels() {
     if (it == children_.end()) continue;
     Child& c = it->second;
     if (!c.term_sent) {
-      if (::kill(-c.pid, SIGTERM) != 0) ::kill(c.pid, SIGTERM);
+      signal_job(c.pid, SIGTERM);
       c.term_sent = now;
     } else if (!c.killed && now - *c.term_sent >= grace) {
-      if (::kill(-c.pid, SIGKILL) != 0) ::kill(c.pid, SIGKILL);
+      signal_job(c.pid, SIGKILL);
       c.killed = true;
     }
   }
