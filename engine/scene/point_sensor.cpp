@@ -84,9 +84,12 @@ void project(const float* x, const float* y, const float* z, std::int64_t n, con
 /// -> camera, times `scale`), into the rectangle's depth buffer, keeping the nearest per pixel
 /// (and its index when `index` is non-null). Samples are visited in index order and a nearer
 /// one replaces the kept one only when strictly nearer.
+/// The buffer is `rect` in cells of `cell` x `cell` pixels. A cluster is skipped when its
+/// sphere lies entirely beyond `far` (camera z) or outside `rect`; with one cluster nothing is
+/// tested (the caller tested the whole mesh).
 void splat(const SurfaceSamples& s, const Eigen::Isometry3f& m, float scale,
-           const render::Camera& cam, const Rect& rect, float* depth, int* index,
-           PointSensor::Workspace* ws) {
+           const render::Camera& cam, const Rect& rect, int cell, float far, float* depth,
+           int* index, PointSensor::Workspace* ws) {
   constexpr std::int64_t kBlock = 512;
   const Eigen::Matrix3f Rs = m.linear() * scale;
   const Eigen::Vector3f t = m.translation();
@@ -99,18 +102,21 @@ void splat(const SurfaceSamples& s, const Eigen::Isometry3f& m, float scale,
     for (int c = 0; c < 3; ++c) p.r[3 * r + c] = Rs(r, c);
     p.t[r] = t(r);
   }
-  p.fx = k.fx;
-  p.fy = k.fy;
-  p.cx = k.cx;
-  p.cy = k.cy;
+  // In cell units: a pixel coordinate divided by the cell (exact for a power of two).
+  const float inv = 1.f / static_cast<float>(cell);
+  const Rect buf{rect.x0 / cell, rect.y0 / cell, rect.x1 / cell, rect.y1 / cell};
+  p.fx = k.fx * inv;
+  p.fy = k.fy * inv;
+  p.cx = k.cx * inv;
+  p.cy = k.cy * inv;
   p.near = cam.near_m;
-  p.x0 = static_cast<float>(rect.x0);
-  p.y0 = static_cast<float>(rect.y0);
-  p.x1 = static_cast<float>(rect.x1 + 1);
-  p.y1 = static_cast<float>(rect.y1 + 1);
-  p.rx0 = rect.x0;
-  p.ry0 = rect.y0;
-  p.rw = rect.x1 - rect.x0 + 1;
+  p.x0 = static_cast<float>(buf.x0);
+  p.y0 = static_cast<float>(buf.y0);
+  p.x1 = static_cast<float>(buf.x1 + 1);
+  p.y1 = static_cast<float>(buf.y1 + 1);
+  p.rx0 = buf.x0;
+  p.ry0 = buf.y0;
+  p.rw = buf.x1 - buf.x0 + 1;
   ws->pixel.resize(kBlock);
   ws->depth.resize(kBlock);
   auto run = [&](std::int64_t a, std::int64_t b) {  // samples [a, b), all of front faces
@@ -128,15 +134,51 @@ void splat(const SurfaceSamples& s, const Eigen::Isometry3f& m, float scale,
     }
   };
   std::int64_t open = -1;  // start of the current run of front faces' samples
-  for (std::size_t f = 0; f < s.faces(); ++f) {
-    const bool front = s.normal[f].dot(eye - s.anchor[f]) > 0.f;
-    if (front && open < 0) open = s.begin[f];
-    if (!front && open >= 0) {
-      run(open, s.begin[f]);
-      open = -1;
+  auto close = [&](std::uint32_t f) {
+    if (open < 0) return;
+    run(open, s.begin[f]);
+    open = -1;
+  };
+  const bool cull = s.clusters.size() > 1;
+  for (const SurfaceSamples::Cluster& c : s.clusters) {
+    if (cull) {
+      const Eigen::Vector3f cc = Rs * c.centre + t;
+      const float cr = scale * c.radius;
+      if (cc.z() - cr > far || !sphere_rect(cc, cr, cam).overlaps(rect)) {
+        close(c.face_begin);
+        continue;
+      }
+    }
+    for (std::uint32_t f = c.face_begin; f < c.face_end; ++f) {
+      const bool front = s.normal[f].dot(eye - s.anchor[f]) > 0.f;
+      if (front && open < 0) open = s.begin[f];
+      if (!front) close(f);
     }
   }
-  if (open >= 0) run(open, s.begin[s.faces()]);
+  close(static_cast<std::uint32_t>(s.faces()));
+}
+
+/// Sphere around points [a, b) of s: the centre of their box, the farthest one's distance.
+void bound(const SurfaceSamples& s, std::size_t a, std::size_t b, Eigen::Vector3f* centre,
+           float* radius) {
+  Eigen::AlignedBox3f box;
+  for (std::size_t i = a; i < b; ++i) box.extend(s.position[i]);
+  *centre = box.center();
+  *radius = 0;
+  for (std::size_t i = a; i < b; ++i) *radius = std::max(*radius, (s.position[i] - *centre).norm());
+}
+
+/// 10 bits of each coordinate interleaved (x lowest).
+std::uint32_t morton(std::uint32_t x, std::uint32_t y, std::uint32_t z) {
+  auto spread = [](std::uint32_t v) {
+    v &= 0x3ff;
+    v = (v | (v << 16)) & 0x030000ff;
+    v = (v | (v << 8)) & 0x0300f00f;
+    v = (v | (v << 4)) & 0x030c30c3;
+    v = (v | (v << 2)) & 0x09249249;
+    return v;
+  };
+  return spread(x) | (spread(y) << 1) | (spread(z) << 2);
 }
 
 }  // namespace
@@ -182,13 +224,67 @@ SurfaceSamples sample_oriented_surface(const Mesh& mesh, double spacing_m, Rng& 
   s.centre = box.center();
   for (const Eigen::Vector3f& v : mesh.vertices)
     s.radius = std::max(s.radius, (v - s.centre).norm());
+  s.clusters.push_back({0, static_cast<std::uint32_t>(s.faces()), s.centre, s.radius});
   return s;
 }
 
+void cluster_faces(SurfaceSamples* s, std::size_t target_samples) {
+  if (target_samples == 0) throw std::invalid_argument("cluster_faces: target_samples must be > 0");
+  // 1. The faces that own samples, keyed by the Morton code of their samples' mean in the box.
+  Eigen::AlignedBox3f box;
+  for (const Eigen::Vector3f& q : s->position) box.extend(q);
+  const Eigen::Vector3f lo = box.min();
+  const Eigen::Vector3f span = (box.max() - lo).cwiseMax(1e-9f);
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> keyed;  // (code, face)
+  for (std::size_t f = 0; f < s->faces(); ++f) {
+    const std::uint32_t a = s->begin[f], b = s->begin[f + 1];
+    if (a == b) continue;
+    Eigen::Vector3f mean = Eigen::Vector3f::Zero();
+    for (std::uint32_t i = a; i < b; ++i) mean += s->position[i];
+    mean /= static_cast<float>(b - a);
+    const Eigen::Vector3f u = ((mean - lo).cwiseQuotient(span) * 1023.f).cwiseMax(0.f).cwiseMin(1023.f);
+    keyed.push_back({morton(static_cast<std::uint32_t>(u.x()), static_cast<std::uint32_t>(u.y()),
+                            static_cast<std::uint32_t>(u.z())),
+                     static_cast<std::uint32_t>(f)});
+  }
+  std::stable_sort(keyed.begin(), keyed.end());
+  // 2. The faces and their samples in that order.
+  SurfaceSamples r;
+  r.centre = s->centre;
+  r.radius = s->radius;
+  r.begin.push_back(0);
+  for (const auto& [code, f] : keyed) {
+    for (std::uint32_t i = s->begin[f]; i < s->begin[f + 1]; ++i) {
+      r.position.push_back(s->position[i]);
+      r.color.push_back(s->color[i]);
+      r.x.push_back(s->x[i]);
+      r.y.push_back(s->y[i]);
+      r.z.push_back(s->z[i]);
+    }
+    r.normal.push_back(s->normal[f]);
+    r.anchor.push_back(s->anchor[f]);
+    r.begin.push_back(static_cast<std::uint32_t>(r.position.size()));
+  }
+  // 3. Consecutive faces until a cluster holds target_samples samples.
+  for (std::uint32_t f = 0; f < r.faces();) {
+    SurfaceSamples::Cluster c;
+    c.face_begin = f;
+    while (f < r.faces() && r.begin[f] - r.begin[c.face_begin] < target_samples) ++f;
+    c.face_end = f;
+    bound(r, r.begin[c.face_begin], r.begin[c.face_end], &c.centre, &c.radius);
+    r.clusters.push_back(c);
+  }
+  *s = std::move(r);
+}
+
 PointSensor::PointSensor(const std::vector<render::Camera>& cameras, const Mesh& object,
-                         const std::vector<Mesh>& links, double spacing_m, std::uint64_t seed)
-    : cameras_(cameras) {
+                         const std::vector<Mesh>& links, const Options& options,
+                         std::uint64_t seed)
+    : cameras_(cameras), hand_cell_(options.hand_cell) {
   if (cameras.empty()) throw std::invalid_argument("PointSensor: no cameras");
+  if (options.hand_cell < 1)
+    throw std::invalid_argument("PointSensor: hand_cell must be >= 1, got " +
+                                std::to_string(options.hand_cell));
   for (const auto& c : cameras) {
     if (c.intrinsics.width != cameras[0].intrinsics.width ||
         c.intrinsics.height != cameras[0].intrinsics.height)
@@ -196,8 +292,11 @@ PointSensor::PointSensor(const std::vector<render::Camera>& cameras, const Mesh&
     camera_from_world_.push_back(c.world_from_camera.inverse());
   }
   Rng rng(seed);
-  object_ = sample_oriented_surface(object, spacing_m, rng);
-  for (const Mesh& m : links) links_.push_back(sample_oriented_surface(m, spacing_m, rng));
+  object_ = sample_oriented_surface(object, options.spacing_m, rng);
+  for (const Mesh& m : links) {
+    links_.push_back(sample_oriented_surface(m, options.hand_spacing_m, rng));
+    if (options.cluster_samples > 0) cluster_faces(&links_.back(), options.cluster_samples);
+  }
 }
 
 std::size_t PointSensor::hand_samples() const {
@@ -222,11 +321,18 @@ void PointSensor::sense(const Eigen::Isometry3f& object_pose, float scale,
     if (rect.empty()) continue;
     const int rw = rect.x1 - rect.x0 + 1, rh = rect.y1 - rect.y0 + 1;
     const std::size_t npx = static_cast<std::size_t>(rw) * rh;
+    const int q = hand_cell_;
+    const int cw = rect.x1 / q - rect.x0 / q + 1, ch = rect.y1 / q - rect.y0 / q + 1;
     ws->object_depth.assign(npx, kInf);
-    ws->hand_depth.assign(npx, kInf);
+    ws->hand_depth.assign(static_cast<std::size_t>(cw) * ch, kInf);
     ws->object_index.assign(npx, -1);
+    ws->cell_of_column.resize(rw);
+    ws->cell_of_row.resize(rh);
+    for (int i = 0; i < rw; ++i) ws->cell_of_column[i] = (rect.x0 + i) / q - rect.x0 / q;
+    for (int i = 0; i < rh; ++i) ws->cell_of_row[i] = ((rect.y0 + i) / q - rect.y0 / q) * cw;
     // 2. The nearest front-facing object sample per pixel.
-    splat(object_, m, scale, cam, rect, ws->object_depth.data(), ws->object_index.data(), ws);
+    splat(object_, m, scale, cam, rect, 1, kInf, ws->object_depth.data(),
+          ws->object_index.data(), ws);
     // 3. The nearest hand sample per pixel, for the links that can hide part of the object.
     const float far = oc.z() + orad;
     for (std::size_t l = 0; l < links_.size(); ++l) {
@@ -235,13 +341,17 @@ void PointSensor::sense(const Eigen::Isometry3f& object_pose, float scale,
       const Eigen::Vector3f lc = ml * s.centre;
       if (lc.z() - s.radius > far) continue;  // entirely behind the object
       if (!sphere_rect(lc, s.radius, cam).overlaps(rect)) continue;
-      splat(s, ml, 1.f, cam, rect, ws->hand_depth.data(), nullptr, ws);
+      splat(s, ml, 1.f, cam, rect, q, far, ws->hand_depth.data(), nullptr, ws);
     }
     // 4. Object samples nearer than the hand, as world points.
-    for (std::size_t px = 0; px < npx; ++px) {
-      const int i = ws->object_index[px];
-      if (i < 0 || !(ws->object_depth[px] < ws->hand_depth[px])) continue;
-      out->push_back(object_pose * (scale * object_.position[i]), object_.color[i]);
+    for (int y = 0; y < rh; ++y) {
+      const float* hand_row = ws->hand_depth.data() + ws->cell_of_row[y];
+      for (int x = 0; x < rw; ++x) {
+        const std::size_t px = static_cast<std::size_t>(y) * rw + x;
+        const int i = ws->object_index[px];
+        if (i < 0 || !(ws->object_depth[px] < hand_row[ws->cell_of_column[x]])) continue;
+        out->push_back(object_pose * (scale * object_.position[i]), object_.color[i]);
+      }
     }
   }
 }

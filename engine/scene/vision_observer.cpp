@@ -3,6 +3,7 @@
 #include <ATen/Parallel.h>
 
 #include <cstring>
+#include <sstream>
 
 #include "engine/assets/objects.h"
 #include "engine/assets/shadow_hand.h"
@@ -40,12 +41,23 @@ VisionObserver::VisionObserver(const ReorientTask& task, int num_envs, const Vis
   const std::vector<Mesh> links = hand_link_meshes(task.hand());
   sensor_ = std::make_unique<Sensor>();
   if (config_.sensor == SensorKind::kPoints) {
-    sensor_->points = std::make_unique<PointSensor>(cameras_, *object_mesh_, links,
-                                                    config_.point_spacing_m, seed ^ 0x5e50ULL);
-    sensor_->description = "points sensor: " + std::to_string(sensor_->points->object_samples()) +
-                           " object + " + std::to_string(sensor_->points->hand_samples()) +
-                           " hand samples at " + std::to_string(config_.point_spacing_m * 1000) +
-                           " mm";
+    PointSensor::Options o;
+    o.spacing_m = config_.point_spacing_m;
+    o.hand_spacing_m = config_.hand_point_spacing_m;
+    o.hand_cell = config_.hand_depth_cell;
+    sensor_->points = std::make_unique<PointSensor>(cameras_, *object_mesh_, links, o,
+                                                    seed ^ 0x5e50ULL);
+    auto mm = [](double m) {
+      std::ostringstream os;
+      os << m * 1000;
+      return os.str();
+    };
+    sensor_->description =
+        "points sensor: " + std::to_string(sensor_->points->object_samples()) +
+        " object samples at " + mm(o.spacing_m) + " mm, " +
+        std::to_string(sensor_->points->hand_samples()) + " hand samples at " +
+        mm(o.hand_spacing_m) + " mm in " + std::to_string(o.hand_cell) + "x" +
+        std::to_string(o.hand_cell) + " pixel cells";
   } else {
     try {
       sensor_->gl = render::EglContext::create();

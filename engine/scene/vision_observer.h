@@ -40,7 +40,9 @@ struct VisionConfig {
   double jitter_sigma = 0.002;
   double jitter_clip = 0.005;
   bool shuffle = true;
-  double point_spacing_m = 0.0012;  ///< points sensor: surface sample spacing
+  double point_spacing_m = 0.0012;       ///< points sensor: object surface sample spacing
+  double hand_point_spacing_m = 0.0024;  ///< points sensor: hand surface sample spacing
+  int hand_depth_cell = 2;               ///< points sensor: hand depth kept per cell of N x N px
 
   template <class V>
   void visit(V& v) {
@@ -54,6 +56,14 @@ struct VisionConfig {
     v("point_spacing_m", point_spacing_m,
       "points sensor: spacing of the surface samples (m); under half the pixel footprint",
       Rule().gt(0.0001).le(0.01));
+    v("hand_point_spacing_m", hand_point_spacing_m,
+      "points sensor: spacing of the hand's surface samples (m), which only hide the object; "
+      "they need to cover each hand depth cell",
+      Rule().gt(0.0001).le(0.01));
+    v("hand_depth_cell", hand_depth_cell,
+      "points sensor: the hand's nearest depth is kept per cell of this many pixels square (1 = "
+      "per pixel; with hand_point_spacing_m = point_spacing_m the exact sensor)",
+      Rule().ge(1).le(4));
   }
 };
 

@@ -102,6 +102,49 @@ TEST(PointSensor, OrientedSamplesCoverTheSurfaceWithOutwardNormals) {
   EXPECT_THROW(sample_oriented_surface(cube, 0.0, rng), std::invalid_argument);
 }
 
+// Culling the hand by clusters of its samples only skips samples that cannot land in the
+// object's rectangle in front of it: the clouds are the same, point for point, as with each link
+// projected whole. And the per-cell hand buffer is consistent with itself at cell 1.
+TEST(PointSensor, ClusterCullingLeavesEveryPixelAsItWas) {
+  auto pool = in_hand_pool(24, 30, 11);
+  const ReorientTask& task = pool->task();
+  const VisionConfig vc = config(SensorKind::kPoints);
+  const std::vector<render::Camera> cams = render::make_rig(vc.rig);
+  const Eigen::Vector3d target(vc.rig.target[0], vc.rig.target[1], vc.rig.target[2]);
+  const Eigen::Isometry3f shift(Eigen::Translation3f((target - task.p_ref()).cast<float>()));
+  const Mesh& object = library_object(task.config().object).mesh;
+  const std::vector<Mesh> links = hand_link_meshes(task.hand());
+  for (int cell : {1, 2}) {
+    PointSensor::Options whole, clustered;
+    whole.hand_cell = clustered.hand_cell = cell;
+    whole.cluster_samples = 0;
+    clustered.cluster_samples = 64;
+    const PointSensor a(cams, object, links, whole, 5), b(cams, object, links, clustered, 5);
+    EXPECT_EQ(a.hand_samples(), b.hand_samples());
+    PointSensor::Workspace ws;
+    std::size_t points = 0;
+    for (int e = 0; e < pool->num_envs(); ++e) {
+      const EnvData::Poses p = pool->env(e).poses();
+      std::vector<Eigen::Isometry3f> lp;
+      for (const auto& l : p.links) lp.push_back(shift * l.cast<float>());
+      const Eigen::Isometry3f op = shift * p.object.cast<float>();
+      const float scale = static_cast<float>(pool->env(e).object_scale());
+      PointCloud ca, cb;
+      a.sense(op, scale, lp, &ws, &ca);
+      b.sense(op, scale, lp, &ws, &cb);
+      ASSERT_EQ(ca.size(), cb.size()) << "env " << e << ", cell " << cell;
+      for (std::size_t i = 0; i < ca.size(); ++i) ASSERT_EQ(ca.xyz(i), cb.xyz(i));
+      points += ca.size();
+    }
+    EXPECT_GT(points, 24u * 200u);  // the object is in view
+  }
+  PointSensor::Options bad;
+  bad.hand_cell = 0;
+  EXPECT_THROW(PointSensor(cams, object, links, bad, 5), std::invalid_argument);
+  SurfaceSamples s;
+  EXPECT_THROW(cluster_faces(&s, 0), std::invalid_argument);
+}
+
 // The two back-ends on the same in-hand states: the fused clouds must be the same surface
 // (symmetric Chamfer distance), of about the same size, and embed to about the same point.
 TEST(VisionObserver, PointsSensorMatchesTheRendererOnInHandStates) {
