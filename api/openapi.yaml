@@ -473,6 +473,14 @@ components:
         kind: {type: string, example: assets.sample}
         name: {type: string, maxLength: 200}
         config: {type: object, description: 'the kind''s config (GET /api/kinds); defaults fill the rest'}
+        limits:
+          type: object
+          additionalProperties: false
+          description: 'what this job may use, each at most the server''s maximum (reorient serve --job-wall, --job-memory, --job-disk; above it: 422); 0 or absent = the server''s'
+          properties:
+            wall_s: {type: number, minimum: 0}
+            memory_mb: {type: integer, minimum: 0}
+            disk_mb: {type: integer, minimum: 0}
     Created:
       type: object
       properties:

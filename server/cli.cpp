@@ -71,6 +71,8 @@ re-attaches to them (or marks them interrupted, resumable with POST /api/jobs/ID
                  with a message naming the limit (default 0: no limit)
   --job-disk     MiB a job's run directory may hold (and any one file it writes); past it the
                  job is killed and ends failed naming the limit (default 0: no limit)
+                 These three are maxima: a spec's "limits": {"wall_s", "memory_mb", "disk_mb"}
+                 may lower them for its job; a value above them is refused (422)
 )";
 
 const char* kRunHelp =
@@ -145,6 +147,9 @@ int cmd_run(int argc, char** argv) {
     return 2;
   }
   const JobKind* kind = builtin_registry().find(spec.kind);
+  if (spec.limits.any())
+    std::fprintf(stderr, "reorient: the spec's \"limits\" apply to server jobs; `reorient run` "
+                         "does not enforce them\n");
 
   RunDirContext::Options opts;
   opts.progress_bar = ::isatty(STDERR_FILENO);
@@ -243,9 +248,9 @@ int cmd_serve(int argc, char** argv) {
   o.allow_hosts = args.all("allow-host");
   o.grace_s = seconds_flag(args, "grace", o.grace_s, 0, 86400);
   o.heartbeat_s = seconds_flag(args, "heartbeat", o.heartbeat_s, 0.05, 3600);
-  o.job_wall_s = seconds_flag(args, "job-wall", 0, 0, 365.0 * 86400);
-  o.job_memory_mb = static_cast<std::uint64_t>(args.get_int("job-memory", 0, 0, 1 << 24));
-  o.job_disk_mb = static_cast<std::uint64_t>(args.get_int("job-disk", 0, 0, 1 << 30));
+  o.job_limits.wall_s = seconds_flag(args, "job-wall", 0, 0, 365.0 * 86400);
+  o.job_limits.memory_mb = args.get_int("job-memory", 0, 0, 1 << 24);
+  o.job_limits.disk_mb = args.get_int("job-disk", 0, 0, 1 << 30);
   try {
     check_server_options(o);
   } catch (const std::invalid_argument& e) {

@@ -13,6 +13,7 @@
 #include "server/app.h"
 #include "server/handlers.h"
 #include "server/problem.h"
+#include "server/process.h"
 #include "server/request_guard.h"
 #include "server/version.h"
 
@@ -172,6 +173,7 @@ void submit_job(App& app, const httplib::Request& req, httplib::Response& res) {
   const auto key = idempotency_key(req);
   const json doc = parse_json_body(req.body);
   const JobSpec spec = builtin_registry().validate(doc);  // ConfigError -> 422 with the field
+  check_job_limits(app.options.job_limits, spec.limits);  // 422: above the operator's maxima
   app.paths.check(builtin_registry().find(spec.kind)->schema(), spec.config);  // 403 outside
   const auto created = app.store.create_job(spec, key, canonical_hash(doc));
   if (created.created) {

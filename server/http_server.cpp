@@ -106,7 +106,7 @@ void check_server_options(const ServerOptions& o) {
   if (!(o.heartbeat_s > 0)) throw std::invalid_argument("heartbeat interval must be > 0");
   if (o.public_read && o.token.empty())
     throw std::invalid_argument("--public-read only makes sense with --token");
-  if (!(o.job_wall_s >= 0)) throw std::invalid_argument("--job-wall must be >= 0");
+  if (!(o.job_limits.wall_s >= 0)) throw std::invalid_argument("--job-wall must be >= 0");
   for (const auto& p : o.allow_paths) {
     std::error_code ec;
     if (p.empty() || !std::filesystem::is_directory(p, ec))
@@ -120,7 +120,7 @@ api::App::App(const ServerOptions& o)
       hub(o.max_streams),
       scheduler(store,
                 {o.executable, o.max_jobs, o.grace_s, std::chrono::milliseconds(100),
-                 {o.job_wall_s, o.job_memory_mb, o.job_disk_mb}},
+                 o.job_limits},
                 [this] { hub.notify(); }),
       security({o.host, o.port, o.token, o.public_read,
                 std::set<std::string>(o.allow_hosts.begin(), o.allow_hosts.end())}),

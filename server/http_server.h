@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "engine/jobs/registry.h"
+
 namespace reorient {
 
 struct ServerOptions {
@@ -27,9 +29,7 @@ struct ServerOptions {
   double heartbeat_s = 15.0;             ///< SSE comment line when nothing else was sent
   std::vector<std::string> allow_hosts;  ///< extra names accepted in Host / Origin
   std::filesystem::path executable;      ///< binary that runs jobs; empty: this executable
-  double job_wall_s = 0;                 ///< per-job limits (server/process.h JobLimits; 0: none)
-  std::uint64_t job_memory_mb = 0;
-  std::uint64_t job_disk_mb = 0;
+  JobLimits job_limits;                  ///< the most a job may use (server/process.h; 0: none)
 };
 
 /// Throws std::invalid_argument naming the option when the options are unsafe or invalid

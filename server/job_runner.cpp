@@ -27,7 +27,7 @@ std::string failure_message(const std::exception& e) {
   if (limited && alloc)
     msg = "out of memory: " + msg + " (the server limits a job to " +
           std::to_string(static_cast<unsigned long long>(r.rlim_cur >> 20)) +
-          " MiB of address space, --job-memory)";
+          " MiB of address space: the job's limits.memory_mb or --job-memory)";
   return msg;
 }
 

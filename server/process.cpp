@@ -7,10 +7,13 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
 #include <vector>
+
+#include "engine/core/error.h"
 
 namespace reorient {
 namespace {
@@ -162,6 +165,44 @@ std::string log_tail(const std::filesystem::path& path, std::size_t max_lines,
     --pos;
   }
   return buf.substr(pos);
+}
+
+EffectiveLimits effective_limits(const JobLimits& server, const JobLimits& job) {
+  EffectiveLimits e;
+  e.limits = server;
+  e.wall_from = "--job-wall";
+  e.memory_from = "--job-memory";
+  e.disk_from = "--job-disk";
+  if (job.wall_s > 0 && (server.wall_s <= 0 || job.wall_s < server.wall_s)) {
+    e.limits.wall_s = job.wall_s;
+    e.wall_from = "limits.wall_s";
+  }
+  if (job.memory_mb > 0 && (server.memory_mb <= 0 || job.memory_mb < server.memory_mb)) {
+    e.limits.memory_mb = job.memory_mb;
+    e.memory_from = "limits.memory_mb";
+  }
+  if (job.disk_mb > 0 && (server.disk_mb <= 0 || job.disk_mb < server.disk_mb)) {
+    e.limits.disk_mb = job.disk_mb;
+    e.disk_from = "limits.disk_mb";
+  }
+  return e;
+}
+
+void check_job_limits(const JobLimits& server, const JobLimits& job) {
+  std::vector<ConfigError::Problem> problems;
+  auto above = [&](const char* field, double mine, double max, const char* unit, const char* flag) {
+    if (max <= 0 || mine <= max) return;
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "%g %s is above the server's maximum of %g %s (%s)", mine,
+                  unit, max, unit, flag);
+    problems.push_back({field, buf});
+  };
+  above("limits.wall_s", job.wall_s, server.wall_s, "s", "--job-wall");
+  above("limits.memory_mb", static_cast<double>(job.memory_mb),
+        static_cast<double>(server.memory_mb), "MiB", "--job-memory");
+  above("limits.disk_mb", static_cast<double>(job.disk_mb), static_cast<double>(server.disk_mb),
+        "MiB", "--job-disk");
+  if (!problems.empty()) throw ConfigError(std::move(problems));
 }
 
 }  // namespace reorient

@@ -9,20 +9,31 @@
 #include <filesystem>
 #include <string>
 
+#include "engine/jobs/registry.h"
+
 namespace reorient {
 
 /// This executable (/proc/self/exe).
 std::filesystem::path self_executable();
 
-/// What the server allows one job process (0: no limit). Memory is the process's address
-/// space (RLIMIT_AS: a larger allocation fails inside the job, which then fails with its
-/// message); disk is what its run directory may hold (the scheduler measures it) and the size
-/// of any one file it writes (RLIMIT_FSIZE); wall time is enforced by the scheduler.
-struct JobLimits {
-  double wall_s = 0;
-  std::uint64_t memory_mb = 0;
-  std::uint64_t disk_mb = 0;
+/// What a job runs under (engine/jobs/registry.h JobLimits, 0: no limit). Memory is the
+/// process's address space (RLIMIT_AS: a larger allocation fails inside the job, which then
+/// fails with its message); disk is what its run directory may hold (the scheduler measures
+/// it) and the size of any one file it writes (RLIMIT_FSIZE); wall time is enforced by the
+/// scheduler. The server's values (--job-wall, --job-memory, --job-disk) are maxima; a job's
+/// own "limits" may only lower them.
+struct EffectiveLimits {
+  JobLimits limits;
+  /// Where each value came from, for messages: "limits.wall_s" (the job's) or "--job-wall".
+  std::string wall_from, memory_from, disk_from;
 };
+
+/// Each of the job's own limits where it set one, else the server's.
+EffectiveLimits effective_limits(const JobLimits& server, const JobLimits& job);
+
+/// Throws ConfigError with one problem per job limit above the server's maximum
+/// ("limits.wall_s": "60 s is above the server's maximum of 30 s (--job-wall)").
+void check_job_limits(const JobLimits& server, const JobLimits& job);
 
 /// Starts the job process under `limits`; returns its pid. Throws std::runtime_error when fork
 /// or the log file fail (an exec failure shows as exit status 127 with the reason in the log).

@@ -63,6 +63,7 @@ void Scheduler::recover() {
       Child c;
       c.pid = static_cast<pid_t>(*job.pid);
       c.own = false;
+      c.limits = limits_of(job.id);
       std::lock_guard<std::mutex> lock(mu_);
       children_[job.id] = c;
       std::fprintf(stderr, "reorient: re-attached job %lld (pid %lld)\n",
@@ -105,15 +106,29 @@ void Scheduler::tick() {
   start_queued();
 }
 
+EffectiveLimits Scheduler::limits_of(std::int64_t id) {
+  JobLimits own;
+  try {
+    if (auto job = store_.job(id)) {
+      const json spec = job->spec();
+      if (auto it = spec.find("limits"); it != spec.end() && it->is_object())
+        own = config::parse<JobLimits>(*it, "limits");
+    }
+  } catch (const std::exception& e) {  // validated at submission: only a damaged store
+    std::fprintf(stderr, "reorient: scheduler: job %lld: %s (the server's limits apply)\n",
+                 static_cast<long long>(id), e.what());
+  }
+  return effective_limits(options_.limits, own);
+}
+
 void Scheduler::enforce_limits() {
-  const JobLimits& lim = options_.limits;
-  if (lim.wall_s <= 0 && lim.disk_mb == 0) return;
   const auto now = std::chrono::steady_clock::now();
   const auto grace = std::chrono::duration<double>(options_.grace_s);
   std::vector<std::int64_t> measure;
   {
     std::lock_guard<std::mutex> lock(mu_);
     for (auto& [id, c] : children_) {
+      const JobLimits& lim = c.limits.limits;
       if (!c.limit.empty()) {  // being stopped: SIGKILL once the grace period is over
         if (!c.killed && c.term_sent && now - *c.term_sent >= grace) {
           signal_job(c.pid, SIGKILL);
@@ -123,7 +138,8 @@ void Scheduler::enforce_limits() {
       }
       if (lim.wall_s > 0 && now - c.started >= std::chrono::duration<double>(lim.wall_s)) {
         char buf[96];
-        std::snprintf(buf, sizeof buf, "wall-time limit of %g s (--job-wall)", lim.wall_s);
+        std::snprintf(buf, sizeof buf, "wall-time limit of %g s (%s)", lim.wall_s,
+                      c.limits.wall_from.c_str());
         c.limit = buf;
         signal_job(c.pid, SIGTERM);
         c.term_sent = now;
@@ -135,13 +151,14 @@ void Scheduler::enforce_limits() {
   }
   for (const auto id : measure) {
     const std::uint64_t bytes = directory_bytes(store_.run_dir(id));
-    if (bytes <= (lim.disk_mb << 20)) continue;
     std::lock_guard<std::mutex> lock(mu_);
     auto it = children_.find(id);
     if (it == children_.end() || !it->second.limit.empty()) continue;
     Child& c = it->second;
-    c.limit = "disk limit of " + std::to_string(lim.disk_mb) +
-              " MiB (--job-disk): its run directory held " + std::to_string(bytes >> 20) + " MiB";
+    const std::int64_t mb = c.limits.limits.disk_mb;
+    if (bytes <= (static_cast<std::uint64_t>(mb) << 20)) continue;
+    c.limit = "disk limit of " + std::to_string(mb) + " MiB (" + c.limits.disk_from +
+              "): its run directory held " + std::to_string(bytes >> 20) + " MiB";
     signal_job(c.pid, SIGKILL);
     c.killed = true;
   }
@@ -217,9 +234,9 @@ void Scheduler::on_exit(std::int64_t id, const Child& c, std::optional<int> wait
   } else {
     f.state = State::kFailed;
     f.log_tail = tail;
-    if (f.signal && *f.signal == SIGXFSZ && options_.limits.disk_mb > 0)
+    if (f.signal && *f.signal == SIGXFSZ && c.limits.limits.disk_mb > 0)
       f.error = "stopped: the job wrote a file past the disk limit of " +
-                std::to_string(options_.limits.disk_mb) + " MiB (--job-disk)";
+                std::to_string(c.limits.limits.disk_mb) + " MiB (" + c.limits.disk_from + ")";
     else if (f.signal)
       f.error = "job process killed by signal " + std::to_string(*f.signal) + " (" +
                 strsignal(*f.signal) + ")";
@@ -271,8 +288,9 @@ void Scheduler::start_queued() {
     changed = true;
     try {
       Child c;
+      c.limits = limits_of(id);
       c.pid = spawn_job_process(options_.executable, id, store_.data_dir(),
-                                store_.run_dir(id) / "log.txt", options_.limits);
+                                store_.run_dir(id) / "log.txt", c.limits.limits);
       store_.set_pid(id, c.pid);
       std::lock_guard<std::mutex> lock(mu_);
       children_[id] = c;

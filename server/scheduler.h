@@ -7,7 +7,7 @@
 //    `cancelled` itself; a killed one is recorded `cancelled` by the scheduler.
 //  * a job process that dies without recording its result is `failed` with its exit status /
 //    signal and the tail of its log.
-//  * limits (Options::limits): past its wall time a job is stopped like a cancel (SIGTERM, the
+//  * limits (Options::limits, lowered per job by the spec's "limits"): past its wall time a job is stopped like a cancel (SIGTERM, the
 //    grace period, SIGKILL); past its disk limit it is killed at once; either way it ends
 //    `failed` with the limit named. The memory limit acts inside the job (allocations fail).
 //  * restart: jobs the store has `running` are re-attached when their recorded pid is alive and
@@ -39,7 +39,7 @@ class Scheduler {
     int max_jobs = 1;
     double grace_s = 10.0;  ///< SIGTERM -> SIGKILL delay on cancel
     std::chrono::milliseconds tick{100};
-    JobLimits limits;       ///< what each job process may use (server/process.h)
+    JobLimits limits;       ///< the most each job process may use (server/process.h)
   };
 
   /// `on_change` is called (from the scheduler thread) after the scheduler wrote events.
@@ -67,7 +67,11 @@ class Scheduler {
     std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
     std::chrono::steady_clock::time_point disk_checked = started;
     std::string limit;  ///< the limit it passed (set when the scheduler stops it), else empty
+    EffectiveLimits limits;  ///< what it runs under: its spec's "limits" within the server's
   };
+
+  /// The limits of job `id` from its stored spec (the server's where it has none of its own).
+  EffectiveLimits limits_of(std::int64_t id);
 
   void recover();
   void loop();

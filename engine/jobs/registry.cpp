@@ -11,6 +11,7 @@ json JobSpec::to_json() const {
   j["kind"] = kind;
   if (!name.empty()) j["name"] = name;
   j["config"] = config;
+  if (limits.any()) j["limits"] = config::to_json(limits);
   return j;
 }
 
@@ -36,8 +37,8 @@ JobSpec JobRegistry::validate(const json& spec) const {
                               config::detail::type_name(spec));
   for (auto it = spec.begin(); it != spec.end(); ++it) {
     const auto& k = it.key();
-    if (k != "kind" && k != "config" && k != "name")
-      throw ConfigError(k, "unknown key (valid keys: kind, config, name)");
+    if (k != "kind" && k != "config" && k != "name" && k != "limits")
+      throw ConfigError(k, "unknown key (valid keys: kind, config, name, limits)");
   }
   auto kit = spec.find("kind");
   if (kit == spec.end()) throw ConfigError("kind", "missing (one of: " + join(names()) + ")");
@@ -55,6 +56,8 @@ JobSpec JobRegistry::validate(const json& spec) const {
     out.name = nit->get<std::string>();
     if (out.name.size() > 200) throw ConfigError("name", "longer than 200 characters");
   }
+  if (auto lit = spec.find("limits"); lit != spec.end() && !lit->is_null())
+    out.limits = config::parse<JobLimits>(*lit, "limits");
   json cfg = json::object();
   if (auto cit = spec.find("config"); cit != spec.end() && !cit->is_null()) cfg = *cit;
   out.config = kind->resolve(cfg);

@@ -25,11 +25,30 @@ struct JobKind {
   std::function<void(const json& config, RunContext& ctx)> run;
 };
 
-/// A validated job: kind + resolved config (+ optional user label).
+/// What one job may use; 0 = nothing of its own (the server's maximum applies). The server
+/// enforces them: `reorient serve --job-wall/--job-memory/--job-disk` are maxima that a job's
+/// "limits" may lower, never raise (server/process.h). `reorient run` does not apply them.
+struct JobLimits {
+  double wall_s = 0;           ///< wall time, s: then stopped like a cancel
+  std::int64_t memory_mb = 0;  ///< address space, MiB: a larger allocation fails the job
+  std::int64_t disk_mb = 0;    ///< what its run directory (and any one file) may hold, MiB
+  bool any() const { return wall_s > 0 || memory_mb > 0 || disk_mb > 0; }
+
+  template <class V>
+  void visit(V& v) {
+    v("wall_s", wall_s, "wall-time limit (s), 0 = the server's", Rule().ge(0).le(365.0 * 86400));
+    v("memory_mb", memory_mb, "address-space limit (MiB), 0 = the server's",
+      Rule().ge(0).le(1 << 24));
+    v("disk_mb", disk_mb, "run-directory limit (MiB), 0 = the server's", Rule().ge(0).le(1 << 30));
+  }
+};
+
+/// A validated job: kind + resolved config (+ optional user label and limits).
 struct JobSpec {
   std::string kind;
   json config;
   std::string name;
+  JobLimits limits;
   json to_json() const;
 };
 

@@ -162,7 +162,7 @@ function resolve(s, v, p) {
 
 function validateSpec(spec) {
   if (!spec || typeof spec !== 'object' || Array.isArray(spec)) throw new ValidationError('spec', 'expected a JSON object');
-  for (const k of Object.keys(spec)) if (!['kind', 'config', 'name'].includes(k)) throw new ValidationError(k, 'unknown key; valid keys: kind, config, name');
+  for (const k of Object.keys(spec)) if (!['kind', 'config', 'name', 'limits'].includes(k)) throw new ValidationError(k, 'unknown key; valid keys: kind, config, name, limits');
   const kind = KINDS.find((k) => k.kind === spec.kind);
   if (!kind) throw new ValidationError('kind', `unknown kind ${JSON.stringify(spec.kind)}; known: ${KINDS.map((k) => k.kind).join(', ')}`);
   if (spec.name !== undefined && typeof spec.name !== 'string') throw new ValidationError('name', 'expected string');

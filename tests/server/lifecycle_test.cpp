@@ -113,6 +113,97 @@ TEST(ServerLimits, RunawayJobsAreStoppedAtTheirLimitsAndTheServerStaysHealthy) {
   fs::remove_all(d);
 }
 
+// A spec's "limits" lower the server's maxima for its job (never raise them), and a server
+// without maxima takes whatever a job asks for.
+TEST(ServerLimits, AJobMayLowerTheServersLimitsButNotRaiseThem) {
+  const fs::path d = temp_dir("job_limits");
+  auto error_of = [](httplib::Client& c, std::int64_t id) {
+    const json job = get_json(c, "/api/jobs/" + std::to_string(id));
+    return job["error"].is_string() ? job["error"].get<std::string>() : std::string();
+  };
+  {
+    ServerProcess server(d / "data_max", {"--job-wall", "30", "--job-disk", "100", "--grace", "1"});
+    auto c = server.client();
+    // Above the maxima: refused at submission, every field named at once.
+    json spec = {{"kind", "assets.sample"},
+                 {"config", {{"num_points", 100}}},
+                 {"limits", {{"wall_s", 60}, {"disk_mb", 200}}}};
+    auto r = c.Post("/api/jobs", spec.dump(), "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 422) << r->body;
+    const json body = json::parse(r->body);
+    ASSERT_EQ(body["errors"].size(), 2u) << r->body;
+    EXPECT_EQ(body["errors"][0]["field"], "limits.wall_s");
+    EXPECT_NE(body["errors"][0]["detail"].get<std::string>().find("30 s (--job-wall)"),
+              std::string::npos) << r->body;
+    EXPECT_EQ(body["errors"][1]["field"], "limits.disk_mb");
+    // A malformed value is a config error of that field.
+    spec["limits"] = {{"wall_s", -1}};
+    r = c.Post("/api/jobs", spec.dump(), "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 422) << r->body;
+    EXPECT_NE(r->body.find("limits.wall_s"), std::string::npos) << r->body;
+    spec["limits"] = {{"cpu_s", 1}};
+    r = c.Post("/api/jobs", spec.dump(), "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 422) << r->body;
+    EXPECT_NE(r->body.find("limits.cpu_s"), std::string::npos) << r->body;
+    // Lower: the job's own wall time stops it (a stuck job, as above), named as its own.
+    MeshGate gate(d / "never.obj");
+    json stuck = gated_spec(gate);
+    stuck["limits"] = {{"wall_s", 1}};
+    const auto t0 = Clock::now();
+    const auto id = submit(c, stuck);
+    ASSERT_TRUE(wait_state(c, id, "failed", 20));
+    EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 12.0);
+    EXPECT_NE(error_of(c, id).find("wall-time limit of 1 s (limits.wall_s)"), std::string::npos)
+        << error_of(c, id);
+    // The stored spec keeps what the user wrote.
+    EXPECT_EQ(get_json(c, "/api/jobs/" + std::to_string(id))["spec"]["limits"]["wall_s"], 1.0);
+    // And a job's own disk limit below the server's 100 MiB.
+    const auto big = submit(c, {{"kind", "assets.sample"},
+                                {"config", {{"num_points", 1000000}, {"ply_format", "ascii"}}},
+                                {"limits", {{"disk_mb", 1}}}});
+    ASSERT_TRUE(wait_state(c, big, "failed", 60));
+    EXPECT_NE(error_of(c, big).find("disk limit of 1 MiB (limits.disk_mb)"), std::string::npos)
+        << error_of(c, big);
+    EXPECT_EQ(get_json(c, "/api/health")["status"], "ok");
+  }
+  {  // No maxima: the job's memory limit applies as asked.
+    ServerProcess server(d / "data_none");
+    auto c = server.client();
+    const auto id = submit(c, {{"kind", "ppo.classic"},
+                               {"config", {{"env", {{"num_envs", 1000000000}}}}},
+                               {"limits", {{"memory_mb", 4096}}}});
+    ASSERT_TRUE(wait_state(c, id, "failed", 120));
+    const std::string e = error_of(c, id);
+    EXPECT_NE(e.find("out of memory"), std::string::npos) << e;
+    EXPECT_NE(e.find("4096 MiB"), std::string::npos) << e;
+  }
+  fs::remove_all(d);
+}
+
+TEST(JobLimits, TheJobsOwnValueWinsOnlyBelowTheServers) {
+  JobLimits server;
+  server.wall_s = 30;
+  server.disk_mb = 100;
+  JobLimits job;
+  job.wall_s = 10;
+  job.disk_mb = 0;
+  job.memory_mb = 512;
+  const EffectiveLimits e = effective_limits(server, job);
+  EXPECT_EQ(e.limits.wall_s, 10);
+  EXPECT_EQ(e.wall_from, "limits.wall_s");
+  EXPECT_EQ(e.limits.disk_mb, 100);
+  EXPECT_EQ(e.disk_from, "--job-disk");
+  EXPECT_EQ(e.limits.memory_mb, 512);  // the server sets none
+  EXPECT_EQ(e.memory_from, "limits.memory_mb");
+  EXPECT_NO_THROW(check_job_limits(server, job));
+  job.wall_s = 31;
+  EXPECT_THROW(check_job_limits(server, job), ConfigError);
+  EXPECT_EQ(effective_limits(server, job).limits.wall_s, 30);  // never above the maximum
+}
+
 TEST(ServerLifecycle, CancelledJobStopsCooperativelyBeforeTheGracePeriod) {
   const fs::path d = temp_dir("cancel_coop");
   ServerProcess server(d / "data", {"--grace", "30"});

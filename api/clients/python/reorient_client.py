@@ -142,7 +142,7 @@ class Client:
         return self.request("GET", "/api/kinds")
 
     def submit(self, spec, idempotency_key=None):
-        """Submits a spec {"kind", "config", "name"?}; returns the job id."""
+        """Submits a spec {"kind", "config", "name"?, "limits"?}; returns the job id."""
         headers = {"Idempotency-Key": idempotency_key} if idempotency_key else None
         return self.request("POST", "/api/jobs", spec, headers)["id"]
 
