@@ -1,5 +1,5 @@
 # The fuzz targets: the parsers that read untrusted bytes (the cloud codec, PLY and OBJ readers,
-# the typed-config path of a job spec), built with clang's libFuzzer, AddressSanitizer and
+# the typed-config path of a job spec, the checkpoint reader), built with clang's libFuzzer, AddressSanitizer and
 # UndefinedBehaviorSanitizer (every report aborts). The main build is g++; this is its own
 # project, which the main CMakeLists.txt builds as an external project when clang++ is there.
 # Run: fuzz/run.sh BUILD/fuzz/fuzz_<target> <target> SECONDS (what `make test` does, briefly).
@@ -17,6 +17,9 @@ endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Torch REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MINIZIP REQUIRED IMPORTED_TARGET minizip)
 
 set(SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 set(E ${REORIENT_SOURCE_DIR}/engine)
@@ -36,3 +39,11 @@ foreach(t cloud_codec ply obj config)
   target_link_libraries(fuzz_${t} PRIVATE reorient_fuzz_engine)
   target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
 endforeach()
+
+# The checkpoint reader with libtorch's archive beneath it (libtorch is not instrumented: its
+# crashes show, its silent memory errors do not).
+add_executable(fuzz_checkpoint ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_checkpoint.cpp
+               ${E}/learn/checkpoint.cpp)
+target_link_libraries(fuzz_checkpoint PRIVATE reorient_fuzz_engine ${TORCH_LIBRARIES}
+                      PkgConfig::MINIZIP)
+target_link_options(fuzz_checkpoint PRIVATE -fsanitize=fuzzer)

@@ -16,7 +16,18 @@ work=${REORIENT_FUZZ_KEEP:-$(mktemp -d "${TMPDIR:-/tmp}/reorient_fuzz_${target}.
 mkdir -p "$work/corpus" "$work/crashes"
 export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:allocator_may_return_null=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
-limits=(-rss_limit_mb=2048 -malloc_limit_mb=1024 -timeout=10)
+malloc_mb=1024
+rss_mb=2048
+# libtorch 1.13's unpickler reserves and fills a string of the length a record declares before
+# it finds the record shorter, so a damaged 15 KiB checkpoint can take up to 4 GiB and seconds
+# before its load fails (in the server, --job-memory bounds it and the job fails cleanly).
+# Allowed here, so the fuzzer goes past it.
+# Its zip reader also leaks on a damaged archive: those leaks are suppressed (not reorient's).
+if [ "$target" = checkpoint ]; then
+  malloc_mb=8192 rss_mb=6144
+  export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$here/lsan_libtorch.supp:print_suppressions=0}
+fi
+limits=(-rss_limit_mb=$rss_mb -malloc_limit_mb=$malloc_mb -timeout=10)
 
 shopt -s nullglob
 replay=("$regressions"/*)

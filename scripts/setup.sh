@@ -15,6 +15,8 @@ APT_PACKAGES=(
   libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
   # server
   libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev libssl-dev zlib1g-dev
+  # checkpoints are zip archives, checked before libtorch reads them
+  libminizip-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev python3 python3-torch wrk
   # fuzzing the parsers (libFuzzer, ASan and UBSan come with clang)

@@ -2,7 +2,10 @@
 
 #include <torch/serialize.h>
 
+#include <minizip/unzip.h>
 #include <unistd.h>
+
+#include <vector>
 
 #include "engine/core/error.h"
 #include "engine/core/fs.h"
@@ -45,17 +48,97 @@ namespace {
 
 json read_meta(torch::serialize::InputArchive& archive, const std::filesystem::path& path) {
   c10::IValue v;
-  if (!archive.try_read("meta", v) || !v.isString())
+  bool found = false;
+  try {
+    found = archive.try_read("meta", v);
+  } catch (const std::exception&) {  // libtorch throws c10::Error and torch::jit::ErrorReport
+    throw RunError("cannot read checkpoint " + path.string() + ": its header is corrupt");
+  }
+  if (!found || !v.isString())
     throw RunError("checkpoint " + path.string() + " has no reorient header (not a reorient checkpoint?)");
-  return json::parse(v.toStringRef());
+  json meta = json::parse(v.toStringRef(), nullptr, /*allow_exceptions=*/false);
+  if (!meta.is_object())
+    throw RunError("checkpoint " + path.string() + " has a damaged reorient header (not a JSON object)");
+  return meta;
+}
+
+/// libtorch 1.13's archive reader trusts the bytes it reads: a damaged record can make it crash
+/// (a SEGV in its TorchScript type parser) or allocate gigabytes (fuzz/fuzz_checkpoint.cpp found
+/// both). So the zip is checked first, with minizip: every record stored or deflated as
+/// libtorch writes them, their sizes bounded by the file's, each one's CRC-32 right.
+void verify_archive(const std::filesystem::path& path) {
+  const std::string where = "cannot read checkpoint " + path.string() + ": ";
+  std::error_code ec;
+  const std::uint64_t file_size = std::filesystem::file_size(path, ec);
+  if (ec) throw RunError(where + ec.message());
+  unzFile z = unzOpen64(path.c_str());
+  if (!z) throw RunError(where + "not a zip archive (corrupt or not a checkpoint)");
+  struct Closer {
+    unzFile z;
+    ~Closer() { unzClose(z); }
+  } closer{z};
+  std::vector<char> buf(1 << 16);
+  std::uint64_t total = 0;
+  int r = unzGoToFirstFile(z);
+  if (r != UNZ_OK) throw RunError(where + "an empty or damaged zip archive");
+  for (; r == UNZ_OK; r = unzGoToNextFile(z)) {
+    unz_file_info64 info;
+    char name[512];
+    if (unzGetCurrentFileInfo64(z, &info, name, sizeof name, nullptr, 0, nullptr, 0) != UNZ_OK)
+      throw RunError(where + "a damaged zip directory");
+    const std::string record = std::string("record ") + name;
+    // libtorch stores its tensor records whole and deflates its small code records.
+    const bool stored = info.compression_method == 0, deflated = info.compression_method == 8;
+    if (!stored && !deflated)
+      throw RunError(where + record + " uses zip method " + std::to_string(info.compression_method) +
+                     " (libtorch writes 0 or 8): not a checkpoint");
+    if (stored && info.compressed_size != info.uncompressed_size)
+      throw RunError(where + record + " is damaged (its sizes disagree)");
+    total += info.uncompressed_size;
+    if (info.compressed_size > file_size || total > 4 * file_size + (16u << 20))
+      throw RunError(where + record + " claims more bytes than the file can hold");
+    if (unzOpenCurrentFile(z) != UNZ_OK) throw RunError(where + record + " is damaged");
+    std::uint64_t got = 0;
+    int n;
+    while ((n = unzReadCurrentFile(z, buf.data(), static_cast<unsigned>(buf.size()))) > 0) got += n;
+    const int closed = unzCloseCurrentFile(z);  // UNZ_CRCERROR when the bytes do not match
+    if (n < 0 || got != info.uncompressed_size || closed != UNZ_OK)
+      throw RunError(where + record + (closed == UNZ_CRCERROR ? " fails its CRC-32 check" : " is damaged"));
+  }
+  if (r != UNZ_END_OF_LIST_OF_FILE) throw RunError(where + "a damaged zip directory");
 }
 
 void open(torch::serialize::InputArchive& archive, const std::filesystem::path& path) {
   if (!std::filesystem::exists(path)) throw RunError("checkpoint not found: " + path.string());
+  verify_archive(path);
   try {
     archive.load_from(path.string());
-  } catch (const c10::Error& e) {
+  } catch (const std::exception&) {  // c10::Error, torch::jit::ErrorReport, ...
     throw RunError("cannot read checkpoint " + path.string() + ": corrupt or not a checkpoint");
+  }
+}
+
+/// The shape of each of the tensors Adam (or AdamW) keeps per parameter, as loaded: libtorch
+/// does not compare them with the parameters, and a mismatch would surface at the next step.
+void check_optimizer_state(torch::optim::Optimizer& optimizer, const std::filesystem::path& path) {
+  for (const auto& group : optimizer.param_groups()) {
+    for (const torch::Tensor& p : group.params()) {
+      auto it = optimizer.state().find(c10::guts::to_string(p.unsafeGetTensorImpl()));
+      if (it == optimizer.state().end()) continue;
+      std::vector<torch::Tensor> kept;
+      if (auto* a = dynamic_cast<torch::optim::AdamParamState*>(it->second.get()))
+        kept = {a->exp_avg(), a->exp_avg_sq(), a->max_exp_avg_sq()};
+      else if (auto* w = dynamic_cast<torch::optim::AdamWParamState*>(it->second.get()))
+        kept = {w->exp_avg(), w->exp_avg_sq(), w->max_exp_avg_sq()};
+      for (const torch::Tensor& t : kept) {
+        if (!t.defined() || (t.sizes() == p.sizes() && t.scalar_type() == p.scalar_type()))
+          continue;
+        throw RunError("checkpoint " + path.string() +
+                       ": the optimiser state does not match this model (a moment of shape " +
+                       c10::str(t.sizes()) + " for a parameter of shape " + c10::str(p.sizes()) +
+                       ")");
+      }
+    }
   }
 }
 
@@ -72,32 +155,54 @@ json load_checkpoint(const std::filesystem::path& path, torch::nn::Module& modul
   torch::serialize::InputArchive archive;
   open(archive, path);
   const json meta = read_meta(archive, path);
+  // libtorch's Module::load replaces each tensor with the stored one whatever its shape: note
+  // the model's shapes and types first, so a checkpoint of another architecture is refused here
+  // rather than failing (or worse) at the first forward pass. Empty buffers take any shape.
+  struct Slot {
+    std::string name;
+    std::vector<std::int64_t> sizes;
+    c10::ScalarType dtype;
+    bool buffer;
+  };
+  std::vector<Slot> slots;
+  for (const auto& p : module.named_parameters(/*recurse=*/true))
+    slots.push_back({p.key(), p.value().sizes().vec(), p.value().scalar_type(), false});
+  for (const auto& b : module.named_buffers(/*recurse=*/true))
+    slots.push_back({b.key(), b.value().sizes().vec(), b.value().scalar_type(), true});
   try {
     torch::serialize::InputArchive model_archive;
     archive.read("model", model_archive);
     module.load(model_archive);
+    std::size_t i = 0;
+    auto check = [&](const std::string& name, const torch::Tensor& t) {
+      const Slot& s = slots[i++];
+      // An empty buffer is a placeholder that the checkpoint fills (e.g. a saved RNG state).
+      const bool placeholder = s.buffer && c10::multiply_integers(s.sizes) == 0;
+      if ((placeholder || t.sizes().vec() == s.sizes) && t.scalar_type() == s.dtype) return;
+      throw RunError("checkpoint " + path.string() + " does not match this model: " + name +
+                     " is " + c10::toString(t.scalar_type()) + " " + c10::str(t.sizes()) +
+                     " in the file, " + c10::toString(s.dtype) + " " + c10::str(c10::IntArrayRef(s.sizes)) +
+                     " in the model (different architecture?)");
+    };
+    for (const auto& p : module.named_parameters(/*recurse=*/true)) check(p.key(), p.value());
+    for (const auto& b : module.named_buffers(/*recurse=*/true)) check(b.key(), b.value());
     if (optimizer) {
       torch::serialize::InputArchive opt_archive;
       if (!archive.try_read("optimizer", opt_archive))
         throw RunError("checkpoint " + path.string() + " has no optimiser state to resume from");
       optimizer->load(opt_archive);
+      check_optimizer_state(*optimizer, path);
     }
+  } catch (const RunError&) {
+    throw;
   } catch (const c10::Error& e) {
     throw RunError("checkpoint " + path.string() +
                    " does not match this model (different architecture?): " +
                    std::string(e.what_without_backtrace()));
+  } catch (const std::exception& e) {  // e.g. torch::jit::ErrorReport from a damaged record
+    throw RunError("checkpoint " + path.string() + " is damaged: " + e.what());
   }
   return meta;
-}
-
-nn::PointNet2Encoder load_encoder(const std::filesystem::path& path) {
-  const json meta = read_checkpoint_meta(path);
-  if (!meta.contains("encoder"))
-    throw RunError("checkpoint " + path.string() + " does not describe an encoder (no \"encoder\")");
-  const auto arch = config::parse<nn::EncoderConfig>(meta["encoder"], "checkpoint.encoder");
-  nn::PointNet2Encoder model(arch, "checkpoint.encoder");
-  load_checkpoint(path, *model, nullptr);
-  return model;
 }
 
 void export_state_dict(const std::filesystem::path& path, const torch::nn::Module& module) {

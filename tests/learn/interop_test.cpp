@@ -1,11 +1,13 @@
 // Weight interop with PyTorch: the state_dict reorient exports loads into the pure-PyTorch
-// model of bench/encoder_baseline.py, which then computes the same embeddings.
+// model of bench/encoder_baseline.py, which then computes the same embeddings. And reorient's
+// own checkpoints: a file of another architecture or a damaged header is refused on load.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
+#include "engine/core/error.h"
 #include "engine/core/fs.h"
 #include "engine/learn/checkpoint.h"
 #include "engine/nn/encoder.h"
@@ -17,6 +19,63 @@ namespace fs = std::filesystem;
 
 bool python_torch_available() {
   return std::system("/usr/bin/python3 -c 'import torch' >/dev/null 2>&1") == 0;
+}
+
+// libtorch's Module::load takes a stored tensor of any shape; load_checkpoint must not.
+TEST(Checkpoint, AnotherArchitectureOrADamagedHeaderIsRefusedNamingTheFile) {
+  const fs::path dir = fs::temp_directory_path() / ("reorient_ckpt_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  torch::nn::Linear wide(4, 8), narrow(4, 3);
+  torch::optim::Adam opt_wide(wide->parameters(), torch::optim::AdamOptions(1e-3));
+  wide->forward(torch::randn({2, 4})).sum().backward();
+  opt_wide.step();
+  save_checkpoint(dir / "wide.pt", *wide, &opt_wide, {{"iteration", 1}});
+  // Same architecture: loads, parameters equal, the optimiser resumes.
+  torch::nn::Linear same(4, 8);
+  torch::optim::Adam opt_same(same->parameters(), torch::optim::AdamOptions(1e-3));
+  EXPECT_EQ(load_checkpoint(dir / "wide.pt", *same, &opt_same)["iteration"], 1);
+  EXPECT_TRUE(torch::equal(same->weight, wide->weight));
+  same->forward(torch::randn({2, 4})).sum().backward();
+  opt_same.step();
+  // Another shape: refused with the parameter and both shapes named.
+  try {
+    load_checkpoint(dir / "wide.pt", *narrow, nullptr);
+    ADD_FAILURE() << "a [8, 4] weight loaded into a [3, 4] model";
+  } catch (const RunError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("wide.pt"), std::string::npos) << m;
+    EXPECT_NE(m.find("weight"), std::string::npos) << m;
+    EXPECT_NE(m.find("[8, 4]"), std::string::npos) << m;
+    EXPECT_NE(m.find("[3, 4]"), std::string::npos) << m;
+  }
+  // Parameters that fit but an optimiser state that does not (a hand-made mismatch: the moments
+  // of a 3-wide model stored under the 8-wide model's parameters).
+  torch::nn::Linear also_narrow(4, 3);
+  torch::optim::Adam opt_narrow(also_narrow->parameters(), torch::optim::AdamOptions(1e-3));
+  also_narrow->forward(torch::randn({2, 4})).sum().backward();
+  opt_narrow.step();
+  {
+    torch::serialize::OutputArchive archive, model_archive, opt_archive;
+    wide->save(model_archive);
+    opt_narrow.save(opt_archive);
+    archive.write("model", model_archive);
+    archive.write("optimizer", opt_archive);
+    archive.write("meta", c10::IValue(std::string("{}")));
+    archive.save_to((dir / "mixed.pt").string());
+  }
+  torch::nn::Linear target(4, 8);
+  torch::optim::Adam opt_target(target->parameters(), torch::optim::AdamOptions(1e-3));
+  EXPECT_THROW(load_checkpoint(dir / "mixed.pt", *target, &opt_target), RunError);
+  // A header that is not JSON.
+  {
+    torch::serialize::OutputArchive archive, model_archive;
+    wide->save(model_archive);
+    archive.write("model", model_archive);
+    archive.write("meta", c10::IValue(std::string("{not json")));
+    archive.save_to((dir / "bad_meta.pt").string());
+  }
+  EXPECT_THROW(read_checkpoint_meta(dir / "bad_meta.pt"), RunError);
+  fs::remove_all(dir);
 }
 
 TEST(Interop, PyTorchLoadsTheExportedWeightsAndAgrees) {
