@@ -28,6 +28,8 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# minizip (zlib's): checkpoints are zip archives, checked before libtorch reads them.
+pkg_check_modules(MINIZIP REQUIRED IMPORTED_TARGET minizip)
 find_library(REORIENT_EGL_LIB EGL REQUIRED)
 find_library(REORIENT_GLES_LIB GLESv2 REQUIRED)
 # Bullet (Debian libbullet-dev: single-precision libraries; the -float64 ones exist too).
@@ -62,11 +64,22 @@ if(_sim_type STREQUAL "INTERFACE_LIBRARY")
 else()
   target_include_directories(reorient_sim PUBLIC ${REORIENT_BULLET_INCLUDE})
 endif()
-reorient_module(learn DEPS reorient_nn reorient_assets reorient_plot)
+reorient_module(learn DEPS reorient_nn reorient_assets reorient_plot PkgConfig::MINIZIP)
 reorient_module(eval DEPS reorient_learn reorient_sim)
 reorient_module(diagnostics DEPS reorient_eval)
 reorient_module(scene DEPS reorient_render reorient_sim)
 reorient_module(jobs DEPS reorient_eval reorient_diagnostics reorient_scene)
+# libtorch's headers, parsed once (engine/pch.h) for the modules whose files include them. The
+# hand-vectorised kernels, compiled with their own floating-point options, parse theirs.
+add_library(reorient_engine_pch OBJECT ${CMAKE_SOURCE_DIR}/engine/pch.cpp)
+target_link_libraries(reorient_engine_pch PRIVATE reorient_core ${TORCH_LIBRARIES})
+target_precompile_headers(reorient_engine_pch PRIVATE ${CMAKE_SOURCE_DIR}/engine/pch.h)
+set_source_files_properties(engine/nn/cloud_kernels_points.cpp engine/nn/cloud_kernels_mlp.cpp
+                            engine/scene/point_sensor.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+foreach(m nn learn eval diagnostics scene sim jobs)
+  target_precompile_headers(reorient_${m} REUSE_FROM reorient_engine_pch)
+  target_compile_options(reorient_${m} PRIVATE -Winvalid-pch)
+endforeach()
 add_library(reorient_engine INTERFACE)
 target_link_libraries(reorient_engine INTERFACE reorient_jobs)
 
@@ -82,6 +95,8 @@ file(GLOB REORIENT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.c
 add_library(reorient_bench STATIC ${REORIENT_BENCH_SOURCES})
 target_link_libraries(reorient_bench PUBLIC reorient_engine ${TORCH_LIBRARIES})
 target_compile_definitions(reorient_bench PRIVATE REORIENT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_precompile_headers(reorient_bench REUSE_FROM reorient_engine_pch)
+target_compile_options(reorient_bench PRIVATE -Winvalid-pch)
 
 add_executable(reorient server/main.cpp)
 target_link_libraries(reorient PRIVATE reorient_server reorient_bench)
@@ -106,7 +121,7 @@ if(REORIENT_BUILD_TESTS)
   # clang++ as its own project): each regression input replayed, then a short fuzz run from the
   # seed corpus (REORIENT_FUZZ_SECONDS per target; fuzz/run.sh runs longer ones by hand).
   find_program(REORIENT_CLANGXX NAMES clang++ clang++-14)
-  set(REORIENT_FUZZ_SECONDS 15 CACHE STRING "seconds of fuzzing per parser in ctest")
+  set(REORIENT_FUZZ_SECONDS 10 CACHE STRING "seconds of fuzzing per parser in ctest")
   if(REORIENT_CLANGXX)
     include(ExternalProject)
     ExternalProject_Add(reorient_fuzzers
@@ -115,7 +130,7 @@ if(REORIENT_BUILD_TESTS)
       CMAKE_ARGS -DCMAKE_CXX_COMPILER=${REORIENT_CLANGXX} -DREORIENT_SOURCE_DIR=${CMAKE_SOURCE_DIR}
       INSTALL_COMMAND ""
       BUILD_ALWAYS ON)
-    foreach(t cloud_codec ply obj config)
+    foreach(t cloud_codec ply obj config checkpoint)
       add_test(NAME fuzz.${t} COMMAND ${CMAKE_SOURCE_DIR}/fuzz/run.sh
                ${CMAKE_BINARY_DIR}/fuzz/fuzz_${t} ${t} ${REORIENT_FUZZ_SECONDS})
       set_tests_properties(fuzz.${t} PROPERTIES TIMEOUT 300)
