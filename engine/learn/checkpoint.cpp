@@ -159,16 +159,15 @@ json load_checkpoint(const std::filesystem::path& path, torch::nn::Module& modul
   // the model's shapes and types first, so a checkpoint of another architecture is refused here
   // rather than failing (or worse) at the first forward pass. Empty buffers take any shape.
   struct Slot {
-    std::string name;
     std::vector<std::int64_t> sizes;
     c10::ScalarType dtype;
     bool buffer;
   };
   std::vector<Slot> slots;
   for (const auto& p : module.named_parameters(/*recurse=*/true))
-    slots.push_back({p.key(), p.value().sizes().vec(), p.value().scalar_type(), false});
+    slots.push_back({p.value().sizes().vec(), p.value().scalar_type(), false});
   for (const auto& b : module.named_buffers(/*recurse=*/true))
-    slots.push_back({b.key(), b.value().sizes().vec(), b.value().scalar_type(), true});
+    slots.push_back({b.value().sizes().vec(), b.value().scalar_type(), true});
   try {
     torch::serialize::InputArchive model_archive;
     archive.read("model", model_archive);
@@ -176,9 +175,9 @@ json load_checkpoint(const std::filesystem::path& path, torch::nn::Module& modul
     std::size_t i = 0;
     auto check = [&](const std::string& name, const torch::Tensor& t) {
       const Slot& s = slots[i++];
-      // An empty buffer is a placeholder that the checkpoint fills (e.g. a saved RNG state).
-      const bool placeholder = s.buffer && c10::multiply_integers(s.sizes) == 0;
-      if ((placeholder || t.sizes().vec() == s.sizes) && t.scalar_type() == s.dtype) return;
+      // A buffer that starts empty takes its size from the file (the runner's saved RNG state).
+      const bool sized_by_file = s.buffer && c10::multiply_integers(s.sizes) == 0;
+      if ((sized_by_file || t.sizes().vec() == s.sizes) && t.scalar_type() == s.dtype) return;
       throw RunError("checkpoint " + path.string() + " does not match this model: " + name +
                      " is " + c10::toString(t.scalar_type()) + " " + c10::str(t.sizes()) +
                      " in the file, " + c10::toString(s.dtype) + " " + c10::str(c10::IntArrayRef(s.sizes)) +
