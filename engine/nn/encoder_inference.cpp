@@ -8,6 +8,7 @@
 
 #include "engine/nn/cloud_kernels.h"
 #include "engine/nn/encoder.h"
+#include "engine/nn/threads.h"
 
 namespace reorient::nn {
 namespace {
@@ -121,11 +122,10 @@ torch::Tensor EncoderInference::embed(const torch::Tensor& points) {
   const float* pf = fw > 0 ? features.data_ptr<float>() : nullptr;
   float* po = out.data_ptr<float>();
   const std::int64_t n = num_points_;
-  at::parallel_for(0, batch, 1, [&](std::int64_t b0, std::int64_t b1) {
+  parallel_for_dynamic(batch, [&](std::int64_t b) {
     Scratch& s = scratch_[static_cast<std::size_t>(at::get_thread_num()) % scratch_.size()];
-    for (std::int64_t b = b0; b < b1; ++b)
-      embed_one(px + b * n * 3, pf != nullptr ? pf + b * n * fw : nullptr, fw, s,
-                po + b * embedding_dim_);
+    embed_one(px + b * n * 3, pf != nullptr ? pf + b * n * fw : nullptr, fw, s,
+              po + b * embedding_dim_);
   });
   return out;
 }

@@ -6,6 +6,8 @@
 #include <dlfcn.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cstdint>
 #include <cstdlib>
 #include <thread>
 
@@ -33,6 +35,24 @@ inline int set_torch_threads(int requested) {
   at::set_num_threads(n);
   if (std::getenv("OPENBLAS_NUM_THREADS") == nullptr) set_blas_threads(1);
   return n;
+}
+
+/// body(i) for i in [0, n) on torch's threads, each thread taking the next index when it is
+/// done (at::parallel_for splits a range into equal blocks up front, which leaves a thread idle
+/// at the end of a step when items cost unequal amounts: clouds with more neighbours in reach,
+/// views with more of the hand in front). What body(i) computes must not depend on the thread.
+template <typename F>
+void parallel_for_dynamic(std::int64_t n, const F& body) {
+  if (n <= 0) return;
+  const std::int64_t workers = std::min<std::int64_t>(n, at::get_num_threads());
+  if (workers <= 1 || at::in_parallel_region()) {
+    for (std::int64_t i = 0; i < n; ++i) body(i);
+    return;
+  }
+  std::atomic<std::int64_t> next{0};
+  at::parallel_for(0, workers, 1, [&](std::int64_t, std::int64_t) {
+    for (std::int64_t i; (i = next.fetch_add(1, std::memory_order_relaxed)) < n;) body(i);
+  });
 }
 
 }  // namespace reorient::nn

@@ -2,6 +2,7 @@
 
 #include <ATen/Parallel.h>
 
+#include <algorithm>
 #include <cstring>
 #include <sstream>
 
@@ -9,6 +10,7 @@
 #include "engine/assets/shadow_hand.h"
 #include "engine/core/error.h"
 #include "engine/core/timer.h"
+#include "engine/nn/threads.h"
 #include "engine/render/egl_context.h"
 #include "engine/render/observation.h"
 #include "engine/render/renderer.h"
@@ -92,16 +94,20 @@ std::vector<PointCloud> VisionObserver::sense(const std::vector<const EnvData*>&
   std::vector<PointCloud> fused(E);
   auto object_pose = [&](int e) { return shift_ * poses[e].object.cast<float>(); };
   if (sensor_->points) {
-    at::parallel_for(0, E, 1, [&](std::int64_t b, std::int64_t end) {
+    // Envs are taken one at a time (their cost varies with how much of the hand is in view);
+    // a workspace per thread.
+    struct ThreadSpace {
       PointSensor::Workspace ws;
       std::vector<Eigen::Isometry3f> links;
-      for (std::int64_t e = b; e < end; ++e) {
-        links.clear();
-        for (const auto& l : poses[e].links) links.push_back(shift_ * l.cast<float>());
-        sensor_->points->sense(object_pose(static_cast<int>(e)),
-                               static_cast<float>(envs[e]->object_scale()), links, &ws,
-                               &fused[e]);
-      }
+    };
+    std::vector<ThreadSpace> spaces(static_cast<std::size_t>(std::max(1, at::get_num_threads())));
+    nn::parallel_for_dynamic(E, [&](std::int64_t e) {
+      ThreadSpace& t = spaces[static_cast<std::size_t>(at::get_thread_num()) % spaces.size()];
+      t.links.clear();
+      for (const auto& l : poses[e].links) t.links.push_back(shift_ * l.cast<float>());
+      sensor_->points->sense(object_pose(static_cast<int>(e)),
+                             static_cast<float>(envs[e]->object_scale()), t.links, &t.ws,
+                             &fused[e]);
     });
   } else {
     std::vector<render::SceneInstances> scenes(E);
