@@ -104,4 +104,15 @@ Binned bin_by(const std::vector<double>& x, const std::vector<double>& y, double
   return out;
 }
 
+double ks_statistic(std::vector<double> samples, const std::function<double(double)>& cdf) {
+  std::sort(samples.begin(), samples.end());
+  const double n = static_cast<double>(samples.size());
+  double d = 0.0;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const double f = cdf(samples[i]);
+    d = std::max({d, static_cast<double>(i + 1) / n - f, f - static_cast<double>(i) / n});
+  }
+  return d;
+}
+
 }  // namespace reorient::stats

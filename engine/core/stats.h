@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstddef>
+#include <functional>
 #include <vector>
 
 namespace reorient::stats {
@@ -37,5 +38,9 @@ struct Binned {
 };
 Binned bin_by(const std::vector<double>& x, const std::vector<double>& y, double lo, double hi,
               int bins);
+
+/// The one-sample Kolmogorov-Smirnov statistic sup |F_n - F| of `samples` against the CDF `cdf`
+/// (0 for no samples). With n samples, D > 1.63 / sqrt(n) rejects at the 1 % level.
+double ks_statistic(std::vector<double> samples, const std::function<double(double)>& cdf);
 
 }  // namespace reorient::stats

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "engine/core/stats.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -18,14 +20,8 @@ Quat identity() { return Quat::Identity(); }
 // Kolmogorov-Smirnov statistic of `samples` against the uniform-rotation angle CDF
 // F(theta) = (theta - sin theta) / pi.
 double ks_statistic(std::vector<double> samples) {
-  std::sort(samples.begin(), samples.end());
-  const double n = static_cast<double>(samples.size());
-  double d = 0.0;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    const double f = (samples[i] - std::sin(samples[i])) / kPi;
-    d = std::max({d, (i + 1) / n - f, f - i / n});
-  }
-  return d;
+  return stats::ks_statistic(std::move(samples),
+                             [](double t) { return (t - std::sin(t)) / kPi; });
 }
 
 TEST(So3, WxyzOrderAndNormalisation) {
