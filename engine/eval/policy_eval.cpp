@@ -122,21 +122,24 @@ BestCheckpoint::BestCheckpoint(RunContext& ctx) : ctx_(ctx) {
   best_ = json::parse(read_file(record));
 }
 
-bool BestCheckpoint::improves(const EpisodeTally& t) const {
-  return best_.is_null() || t.reoriented > best_.value("successes", -1);
+bool BestCheckpoint::improves(const EpisodeTally& t, int stage) const {
+  if (best_.is_null()) return true;
+  const int best_stage = best_.value("curriculum_stage", 0);
+  return stage > best_stage || (stage == best_stage && t.reoriented > best_.value("successes", -1));
 }
 
 std::filesystem::path BestCheckpoint::checkpoint_path() const {
   return ctx_.artifacts_dir() / kCheckpoint;
 }
 
-void BestCheckpoint::record(int iteration, const EpisodeTally& t, std::int64_t seed) {
+void BestCheckpoint::record(int iteration, const EpisodeTally& t, std::int64_t seed, int stage) {
   ctx_.artifact(kCheckpoint);
   best_ = {{"iteration", iteration},        {"trials", t.episodes},
            {"successes", t.reoriented},     {"success_rate", t.success_rate()},
            {"drops", t.drops},              {"timeouts", t.timeouts},
            {"faults", t.faults},            {"avg_steps_to_reorient", t.avg_steps()},
            {"seed", seed}};
+  if (stage > 0) best_["curriculum_stage"] = stage;
   write_file_atomic(ctx_.artifacts_dir() / kRecord, best_.dump(2));
   ctx_.artifact(kRecord);
 }

@@ -10,7 +10,8 @@
 // Best checkpoint (policy.train with eval.every > 0): PPO's last iterate is not its best, so
 // each validation that reorients more trials than every earlier one (the first always) keeps the
 // policy as artifacts/policy_best.pt with its figures in policy_best.json. A resumed run keeps the
-// best of the run it continues.
+// best of the run it continues. Under a goal curriculum (engine/sim/goal_curriculum.h) each
+// validation is on its stage's goals, and a later stage ranks above any earlier one.
 #pragma once
 
 #include <torch/torch.h>
@@ -97,12 +98,13 @@ class BestCheckpoint {
 
   explicit BestCheckpoint(RunContext& ctx);
 
-  /// True when `tally` reorients more trials than the best so far (or there is none).
-  bool improves(const EpisodeTally& tally) const;
+  /// True when `tally` (a validation at curriculum stage `stage`) is at a later stage than the
+  /// best so far, or at its stage and reorients more trials (or there is none).
+  bool improves(const EpisodeTally& tally, int stage = 0) const;
   /// Where the caller writes the checkpoint before record().
   std::filesystem::path checkpoint_path() const;
   /// Records `tally` as the best (writes policy_best.json, announces both artifacts).
-  void record(int iteration, const EpisodeTally& tally, std::int64_t seed);
+  void record(int iteration, const EpisodeTally& tally, std::int64_t seed, int stage = 0);
   /// The best record so far (null when none).
   const json& best() const { return best_; }
 

@@ -72,6 +72,9 @@ void PolicyTrainJobConfig::validate(const std::string& path) const {
     if (encoder.checkpoint.empty())
       throw ConfigError(path + ".encoder.checkpoint", "method 'ours' needs an encoder checkpoint");
   }
+  if (!curriculum.stages.empty() && eval.every <= 0)
+    throw ConfigError(path + ".eval.every",
+                      "a goal curriculum moves on at the periodic evaluation; set eval.every > 0");
 }
 
 void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
@@ -84,7 +87,27 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
   PolicyEnv train_env = make_policy_env(cfg.method, cfg.env, vision, encoder,
                                         cfg.encoder.checkpoint, "config.env");
   learn::VecEnv& env = train_env.env();
+  // The goal curriculum: the pool draws from the current stage's goals (before the runner's
+  // first reset); the stage travels in the checkpoints.
+  GoalCurriculum curriculum(cfg.curriculum, cfg.env.task);
+  train_env.pool().set_goals(curriculum.goals());
   learn::PpoRunner runner(env, *train_env.input, cfg.ppo, "config.ppo");
+  if (curriculum.enabled())
+    runner.keep_state([&] { return json{{"curriculum", curriculum.state()}}; },
+                      [&](const json& state) {
+                        const std::string source =
+                            ctx.resume_from() ? ctx.resume_from()->string() : "checkpoint";
+                        if (!state.is_object() || !state.contains("curriculum")) {
+                          ctx.log("the checkpoint has no curriculum stage: starting at stage 0");
+                          return;
+                        }
+                        curriculum.restore(state["curriculum"], source);
+                        train_env.pool().set_goals(curriculum.goals());
+                        ctx.log("curriculum: resumed at stage " +
+                                std::to_string(curriculum.stage()) + " of " +
+                                std::to_string(curriculum.final_stage()) + ", goals " +
+                                curriculum.goals().to_json().dump());
+                      });
   const auto spec = env.spec();
   if (train_env.vision) ctx.log("vision: " + train_env.vision->observer().description());
   ctx.log("policy.train: method " + std::string(enum_name(cfg.method)) + ", actor " + spec.actor_layout + " (" +
@@ -93,26 +116,43 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
           std::to_string(cfg.ppo.runner.num_steps_per_env) + " steps per iteration");
   eval::BestCheckpoint best(ctx);
   double eval_s = 0;
-  auto evaluate = [&](int iteration) {
-    const Stopwatch sw;
+  // The protocol on the goals of curriculum stage `stage`.
+  auto protocol = [&](int stage) {
     EnvPoolConfig env_cfg = eval::protocol_env(cfg.env, cfg.env.task.object, cfg.eval.trials);
     env_cfg.seed = cfg.eval.seed;
+    curriculum.goals_of(stage).apply_to(&env_cfg.task);
     PolicyEnv eval_env = make_policy_env(cfg.method, env_cfg, vision, encoder,
                                          cfg.encoder.checkpoint, "config.eval");
     eval::EpisodeTally t;
     t.add(eval::run_episodes(runner.model(), *eval_env.input, eval_env.env(),
                              env_cfg.task.episode_length + 1));
+    return t;
+  };
+  auto evaluate = [&](int iteration) {
+    const Stopwatch sw;
+    const int stage = curriculum.stage();
+    const eval::EpisodeTally t = protocol(stage);
     eval::report_validation(ctx, iteration, t);
-    const bool better = best.improves(t);
+    const bool better = best.improves(t, stage);
     if (better) {
       runner.save(best.checkpoint_path());
-      best.record(iteration, t, cfg.eval.seed);
+      best.record(iteration, t, cfg.eval.seed, stage);
     }
     eval_s += sw.seconds();
-    ctx.log("evaluation at iteration " + std::to_string(iteration) + ": " +
-            std::to_string(t.reoriented) + "/" + std::to_string(t.episodes) + " reoriented, " +
-            std::to_string(t.drops) + " drops, " + std::to_string(t.timeouts) + " time-outs" +
+    ctx.log("evaluation at iteration " + std::to_string(iteration) +
+            (curriculum.enabled() ? " (curriculum stage " + std::to_string(stage) + ")" : "") +
+            ": " + std::to_string(t.reoriented) + "/" + std::to_string(t.episodes) +
+            " reoriented, " + std::to_string(t.drops) + " drops, " +
+            std::to_string(t.timeouts) + " time-outs" +
             (better ? " (best so far: policy_best.pt)" : ""));
+    const double threshold = curriculum.advance_at();
+    if (curriculum.observe(t.success_rate())) {
+      train_env.pool().set_goals(curriculum.goals());
+      ctx.log("curriculum: stage " + std::to_string(stage) + " passed (" +
+              std::to_string(t.success_rate()) + " >= " + std::to_string(threshold) +
+              "); now stage " + std::to_string(curriculum.stage()) + ", goals " +
+              curriculum.goals().to_json().dump());
+    }
   };
   double steps_per_s = 0;
   int n = 0;
@@ -127,6 +167,8 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
       ctx.metric(s.iteration, "physics_s", vt.physics);
       train_env.vision->reset_timers();
     }
+    if (curriculum.enabled())
+      ctx.metric(s.iteration, "curriculum_stage", static_cast<double>(curriculum.stage()));
     if (cfg.eval.every > 0 &&
         (s.iteration % cfg.eval.every == 0 || s.iteration == cfg.ppo.runner.iterations))
       evaluate(s.iteration);
@@ -144,6 +186,22 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
     summary["encoder_fingerprint"] = learn::encoder_fingerprint(encoder);
   }
   if (!best.best().is_null()) summary["best"] = best.best();
+  if (curriculum.enabled()) {
+    summary["curriculum"] = curriculum.state();
+    // The final evaluation: the last policy on the task's own goals, whatever stage was reached.
+    if (done) {
+      const eval::EpisodeTally t = protocol(curriculum.final_stage());
+      json f = t.protocol_json();
+      f["goals"] = curriculum.goals_of(curriculum.final_stage()).to_json();
+      f["iteration"] = runner.iteration();
+      f["seed"] = cfg.eval.seed;
+      summary["final_eval"] = f;
+      ctx.metric(runner.iteration(), "final_eval_success_rate", t.success_rate());
+      ctx.log("final evaluation on the task's goals: " + std::to_string(t.reoriented) + "/" +
+              std::to_string(t.episodes) + " reoriented, " + std::to_string(t.drops) +
+              " drops, " + std::to_string(t.timeouts) + " time-outs");
+    }
+  }
   ctx.summary(summary);
 }
 

@@ -43,6 +43,7 @@
 #include "engine/jobs/policy_env.h"
 #include "engine/scene/vision_observer.h"
 #include "engine/sim/env_pool.h"
+#include "engine/sim/goal_curriculum.h"
 
 namespace reorient {
 
@@ -90,6 +91,7 @@ struct PolicyTrainJobConfig {
   learn::PpoConfig ppo = learn::ppo_preset(Preset::kSmall);
   int torch_threads = 1;  ///< libtorch intra-op threads for the networks (env threads: env.threads)
   PolicyTrainEvalConfig eval;
+  GoalCurriculumConfig curriculum;  ///< engine/sim/goal_curriculum.h; needs eval.every > 0
   PolicyEncoderConfig encoder;  ///< "ours"
   VisionConfig vision;          ///< "ours"
 
@@ -103,6 +105,9 @@ struct PolicyTrainJobConfig {
     v("ppo", ppo, "PPO (defaults from `preset`)");
     v("torch_threads", torch_threads, "libtorch threads", Rule().ge(1).le(256));
     v("eval", eval, "periodic deterministic evaluation, keeping the best checkpoint");
+    v("curriculum", curriculum,
+      "goal curriculum: easier goals first, moving on when the periodic evaluation passes a "
+      "stage's threshold; env.task's goals last");
   }
   void validate(const std::string& path) const;
 };

@@ -183,6 +183,11 @@ bool PpoRunner::train(RunContext& ctx, const std::string& checkpoint_name,
   return true;
 }
 
+void PpoRunner::keep_state(std::function<json()> save, std::function<void(const json&)> load) {
+  save_job_state_ = std::move(save);
+  load_job_state_ = std::move(load);
+}
+
 void PpoRunner::save(const std::filesystem::path& path) const {
   RunnerState state(model_, gen_.get_state(), actor_obs_, critic_obs_);
   json meta = {{"format", kPolicyCheckpointFormat},
@@ -200,6 +205,7 @@ void PpoRunner::save(const std::filesystem::path& path) const {
   meta["episode_window"] = json::array();
   for (const auto& e : window_) meta["episode_window"].push_back(to_json(e));
   if (const auto* r = dynamic_cast<const ResumableEnv*>(&env_)) meta["env_state"] = r->save_state();
+  if (save_job_state_) meta["job_state"] = save_job_state_();
   save_checkpoint(path, *state, &ppo_->optimizer(), meta);
 }
 
@@ -224,6 +230,7 @@ bool PpoRunner::load(const std::filesystem::path& path) {
   window_.clear();
   for (const auto& e : meta.value("episode_window", json::array()))
     window_.push_back(episode_from_json(e, path.string() + ": episode_window"));
+  if (load_job_state_) load_job_state_(meta.value("job_state", json()));
   auto* resumable = dynamic_cast<ResumableEnv*>(&env_);
   if (resumable && meta.contains("env_state") &&
       meta.value("num_envs", -1) == spec_.num_envs) {

@@ -72,6 +72,11 @@ class PpoRunner {
   /// Restores what save() wrote. Returns true when the env state was restored too (exact resume).
   bool load(const std::filesystem::path& path);
 
+  /// State of the caller that lives in the checkpoint (a goal curriculum's stage): save() stores
+  /// what `save` returns under "job_state"; load() hands it to `load` (null when the checkpoint
+  /// has none), before the env is reset or restored.
+  void keep_state(std::function<json()> save, std::function<void(const json&)> load);
+
   int iteration() const { return iteration_; }
   ActorCritic model() const { return model_; }
   Ppo& algorithm() { return *ppo_; }
@@ -91,6 +96,8 @@ class PpoRunner {
   torch::Tensor actor_obs_, critic_obs_;  ///< current (E, Da), (E, Dc)
   std::deque<FinishedEpisode> window_;    ///< last 100 finished episodes
   int iteration_ = 0;
+  std::function<json()> save_job_state_;
+  std::function<void(const json&)> load_job_state_;
 };
 
 }  // namespace reorient::learn

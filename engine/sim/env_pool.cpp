@@ -94,6 +94,11 @@ void EnvPool::worker_loop() {
   }
 }
 
+void EnvPool::set_goals(const GoalDistribution& goals) {
+  task_->set_goals(goals);
+  goals.apply_to(&config_.task);
+}
+
 void EnvPool::parallel_for(const std::function<void(int)>& body) {
   const int n = static_cast<int>(envs_.size());
   if (workers_.empty()) {

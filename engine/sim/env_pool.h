@@ -111,6 +111,10 @@ class EnvPool {
   PoolTimers timers() const;
   void reset_timers();
 
+  /// What every env draws its next goals from (goal_curriculum.h); the goals they hold stay
+  /// until reached or until their episode ends. config().task follows. Not while a step runs.
+  void set_goals(const GoalDistribution& goals);
+
   /// Direct access (renderer poses, tests). Not while a step runs.
   EnvData& env(int i) { return *envs_.at(i); }
   const EnvData& env(int i) const { return *envs_.at(i); }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "engine/assets/objects.h"
 #include "engine/core/error.h"
@@ -123,6 +124,13 @@ ReorientTask::RewardTerms ReorientTask::reward(const Vector3d& p, const Quaterni
              config_.action_penalty_scale * double(action.squaredNorm()) +
              (t.success ? config_.reach_goal_bonus : 0.0) + (t.fell ? config_.fall_penalty : 0.0);
   return t;
+}
+
+void ReorientTask::set_goals(const GoalDistribution& goals) {
+  TaskConfig next = config_;
+  goals.apply_to(&next);
+  next.validate("goals");
+  config_ = std::move(next);
 }
 
 Quaterniond ReorientTask::sample_goal(Rng& rng, const Quaterniond& current) const {

@@ -23,6 +23,7 @@
 #include "engine/core/rng.h"
 #include "engine/sim/hand_world.h"
 #include "engine/sim/observations.h"
+#include "engine/sim/goal_curriculum.h"
 #include "engine/sim/task_config.h"
 
 namespace reorient {
@@ -54,6 +55,9 @@ class ReorientTask {
   /// rotate from.
   Eigen::Quaterniond sample_goal(Rng& rng,
                                  const Eigen::Quaterniond& current = Eigen::Quaterniond::Identity()) const;
+  /// The one part of the model that may change during training (a goal curriculum,
+  /// goal_curriculum.h): what the next goals are drawn from. Validated like the config.
+  void set_goals(const GoalDistribution& goals);
 
  private:
   TaskConfig config_;

@@ -228,6 +228,69 @@ TEST(PolicyJobs, TrainingEvaluationKeepsTheBestCheckpoint) {
   EXPECT_TRUE(fs::exists(more.artifacts_dir() / "policy_best.pt"));
 }
 
+// The goal curriculum inside policy.train: goals "relative" by 0 rad are reached at once, so
+// every evaluation passes and the run moves one stage per evaluation up to the task's own goals
+// (IsaacLab's); the stage is in the checkpoint, a resumed run continues from it, the final
+// evaluation is on the task's goals, and a curriculum without evaluations is refused.
+TEST(PolicyJobs, GoalCurriculumAdvancesAtEvaluationsAndResumesItsStage) {
+  const auto& r = builtin_registry();
+  const json easy = {{"goal_sampling", "relative"}, {"goal_angle", {0.0, 0.0}}, {"advance_at", 0.5}};
+  json config = {{"env", {{"num_envs", 2}, {"task", {{"episode_length", 8}}}}},
+                 {"eval", {{"every", 1}, {"trials", 2}}},
+                 {"curriculum", {{"stages", {easy, easy}}}},
+                 {"ppo", {{"policy", {{"actor_hidden", {16}}, {"critic_hidden", {16}}}},
+                          {"runner", {{"iterations", 1}, {"num_steps_per_env", 4}}}}}};
+  MemoryContext ctx(fs::temp_directory_path() / "reorient_policy_curriculum");
+  r.find("policy.train")->run(r.validate({{"kind", "policy.train"}, {"config", config}}).config,
+                              ctx);
+  // Iteration 1: stage 0 while training, its evaluation passes, stage 1 from then on.
+  ASSERT_EQ(ctx.series("curriculum_stage").size(), 1u);
+  EXPECT_EQ(ctx.series("curriculum_stage")[0].second, 0.0);
+  EXPECT_DOUBLE_EQ(ctx.series("eval_success_rate")[0].second, 1.0);
+  EXPECT_EQ(ctx.summary_json["curriculum"]["stage"], 1);
+  EXPECT_EQ(ctx.summary_json["curriculum"]["stages"].size(), 3u);
+  EXPECT_EQ(ctx.summary_json["final_eval"]["goals"]["goal_sampling"], "isaaclab");
+  EXPECT_EQ(ctx.summary_json["final_eval"]["trials"], 2);
+  EXPECT_TRUE(ctx.has_metric("final_eval_success_rate"));
+  EXPECT_EQ(learn::read_checkpoint_meta(ctx.artifacts_dir() / "policy.pt")["job_state"]
+                                       ["curriculum"]["stage"],
+            1);
+
+  // Resumed for one more iteration: it trains at stage 1, passes it, ends at the final stage.
+  config["ppo"]["runner"]["iterations"] = 2;
+  MemoryContext more(fs::temp_directory_path() / "reorient_policy_curriculum_more");
+  more.resume = ctx.artifacts_dir() / "policy.pt";
+  r.find("policy.train")->run(r.validate({{"kind", "policy.train"}, {"config", config}}).config,
+                              more);
+  ASSERT_EQ(more.series("curriculum_stage").size(), 1u);
+  EXPECT_EQ(more.series("curriculum_stage")[0].second, 1.0);
+  EXPECT_EQ(more.summary_json["curriculum"]["stage"], 2);
+  EXPECT_TRUE(more.logged("resumed at stage 1"));
+  // The best checkpoint ranks the later stage first.
+  EXPECT_EQ(json::parse(read_file(more.artifacts_dir() / "policy_best.json"))["curriculum_stage"],
+            1);
+
+  // Another curriculum cannot continue this one's checkpoint.
+  json other = config;
+  other["curriculum"]["stages"] = {easy};
+  MemoryContext bad(fs::temp_directory_path() / "reorient_policy_curriculum_bad");
+  bad.resume = ctx.artifacts_dir() / "policy.pt";
+  try {
+    r.find("policy.train")->run(r.validate({{"kind", "policy.train"}, {"config", other}}).config,
+                                bad);
+    ADD_FAILURE() << "resumed another curriculum";
+  } catch (const RunError& e) {
+    EXPECT_NE(std::string(e.what()).find("other stages"), std::string::npos) << e.what();
+  }
+  json no_eval = config;
+  no_eval["eval"]["every"] = 0;
+  EXPECT_EQ(field_of({{"kind", "policy.train"}, {"config", no_eval}}), "config.eval.every");
+  json bad_stage = config;
+  bad_stage["curriculum"]["stages"][0]["advance_at"] = 0;
+  EXPECT_EQ(field_of({{"kind", "policy.train"}, {"config", bad_stage}}),
+            "config.curriculum.stages[0].advance_at");
+}
+
 /// An untrained small encoder saved as encoder.train saves one, trained "on" `objects`.
 fs::path save_encoder(const fs::path& path, const json& objects, int num_points = 512) {
   nn::EncoderConfig c = nn::encoder_preset(Preset::kSmall);

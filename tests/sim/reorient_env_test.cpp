@@ -7,6 +7,9 @@
 #include <cmath>
 
 #include "engine/core/error.h"
+#include "engine/core/stats.h"
+#include "engine/sim/env_pool.h"
+#include "engine/sim/goal_curriculum.h"
 #include "engine/geometry/so3.h"
 #include "tests/sim/sim_test_util.h"
 
@@ -179,6 +182,107 @@ TEST(ReorientEnv, RelativeGoalsLieInTheirAngleRangeAboutTheirAxis) {
   TaskConfig bad = c;
   bad.goal_angle = {1.0, 0.5};
   EXPECT_THROW(ReorientTask{bad}, ConfigError);
+}
+
+// "uniform" goals follow the Haar measure on SO(3): the angle from any fixed orientation has
+// CDF (theta - sin theta) / pi (Kolmogorov-Smirnov at 1 %); IsaacLab's sampler does not, which
+// the same check must see.
+TEST(ReorientEnv, UniformGoalsFollowTheHaarMeasure) {
+  const auto haar = [](double t) { return (t - std::sin(t)) / 3.14159265358979; };
+  TaskConfig c = resting_config();
+  const Eigen::Quaterniond from(Eigen::AngleAxisd(1.1, Eigen::Vector3d(0, 1, 1).normalized()));
+  const int n = 4000;
+  auto angles = [&](GoalSampling g) {
+    c.goal_sampling = g;
+    ReorientTask task(c);
+    Rng rng(5);
+    std::vector<double> a;
+    for (int i = 0; i < n; ++i) a.push_back(so3::geodesic(from, task.sample_goal(rng, from)));
+    return a;
+  };
+  const double critical = 1.63 / std::sqrt(static_cast<double>(n));
+  EXPECT_LT(stats::ks_statistic(angles(GoalSampling::kUniform), haar), critical);
+  EXPECT_GT(stats::ks_statistic(angles(GoalSampling::kIsaacLab), haar), critical);
+}
+
+// The curriculum moves one stage on exactly when an evaluation reaches the stage's threshold,
+// never past the task's own goals, and its state survives a checkpoint round trip.
+TEST(GoalCurriculum, AdvancesExactlyAtTheThresholdAndRestoresItsStage) {
+  GoalCurriculumConfig cfg;
+  GoalStage a;  // relative about z, 0.2-0.4 rad
+  a.advance_at = 0.8;
+  GoalStage b;
+  b.goal_axis = GoalAxis::kRandom;
+  b.goal_angle = {0.0, 1.0};
+  b.advance_at = 0.5;
+  cfg.stages = {a, b};
+  TaskConfig task = resting_config();
+  task.goal_sampling = GoalSampling::kIsaacLab;
+  GoalCurriculum cur(cfg, task);
+  ASSERT_TRUE(cur.enabled());
+  EXPECT_EQ(cur.final_stage(), 2);
+  EXPECT_EQ(cur.goals().sampling, GoalSampling::kRelative);
+  EXPECT_EQ(cur.goals().axis, GoalAxis::kZ);
+  EXPECT_FALSE(cur.observe(0.79));
+  EXPECT_FALSE(cur.observe(std::nan("")));
+  EXPECT_EQ(cur.stage(), 0);
+  EXPECT_TRUE(cur.observe(0.8));  // at the threshold
+  EXPECT_EQ(cur.stage(), 1);
+  EXPECT_EQ(cur.goals().angle, (std::array<double, 2>{0.0, 1.0}));
+  EXPECT_FALSE(cur.observe(0.49));
+  const json mid = cur.state();
+  EXPECT_TRUE(cur.observe(1.0));  // one stage per evaluation
+  EXPECT_TRUE(cur.at_final());
+  EXPECT_EQ(cur.goals(), GoalDistribution::of(task));
+  EXPECT_FALSE(cur.observe(1.0));  // nothing after the final stage
+  EXPECT_EQ(cur.stage(), 2);
+  EXPECT_DOUBLE_EQ(cur.advance_at(), 0.0);
+
+  GoalCurriculum again(cfg, task);
+  again.restore(mid, "policy.pt");
+  EXPECT_EQ(again.stage(), 1);
+  // Another curriculum's state, or a damaged one, is refused naming the file.
+  GoalCurriculumConfig other = cfg;
+  other.stages.pop_back();
+  GoalCurriculum third(other, task);
+  try {
+    third.restore(mid, "runs/x/policy.pt");
+    ADD_FAILURE() << "restored another curriculum's state";
+  } catch (const RunError& e) {
+    EXPECT_NE(std::string(e.what()).find("runs/x/policy.pt"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(third.restore(json{{"stage", "one"}}, "p.pt"), RunError);
+  // A stage's range is validated where it is read.
+  EXPECT_THROW(config::parse<GoalStage>(json{{"goal_angle", {1.0, 0.5}}}, "config.stage"),
+               ConfigError);
+}
+
+// The pool's goals change with the curriculum: an env's next goal is drawn from the new
+// distribution (here the identity ("relative" by 0 rad) and then any orientation).
+TEST(GoalCurriculum, ThePoolDrawsItsNextGoalsFromTheNewStage) {
+  EnvPoolConfig pc;
+  pc.num_envs = 3;
+  pc.task = resting_config();
+  pc.task.goal_sampling = GoalSampling::kRelative;
+  pc.task.goal_angle = {0.0, 0.0};
+  EnvPool pool(pc);
+  pool.reset();
+  auto object_q = [&](int i) { return Eigen::Quaterniond(pool.env(i).poses().object.rotation()); };
+  for (int i = 0; i < 3; ++i) EXPECT_LT(so3::geodesic(pool.env(i).goal(), object_q(i)), 1e-6);
+  GoalDistribution any;
+  any.sampling = GoalSampling::kUniform;
+  pool.set_goals(any);
+  EXPECT_EQ(pool.config().task.goal_sampling, GoalSampling::kUniform);
+  EXPECT_EQ(pool.task().config().goal_sampling, GoalSampling::kUniform);
+  pool.reset();
+  double far = 0;
+  for (int i = 0; i < 3; ++i)
+    far = std::max(far, so3::geodesic(pool.env(i).goal(), object_q(i)));
+  EXPECT_GT(far, 0.1);
+  GoalDistribution bad;
+  bad.sampling = GoalSampling::kRelative;
+  bad.angle = {1.0, 0.0};
+  EXPECT_THROW(pool.set_goals(bad), ConfigError);
 }
 
 TEST(ReorientEnv, ObservationSizesAndRanges) {

@@ -1,0 +1,74 @@
+#include "engine/sim/goal_curriculum.h"
+
+#include <utility>
+
+#include "engine/core/error.h"
+
+namespace reorient {
+
+GoalDistribution GoalDistribution::of(const TaskConfig& task) {
+  return {task.goal_sampling, task.goal_axis, task.goal_angle};
+}
+
+void GoalDistribution::apply_to(TaskConfig* task) const {
+  task->goal_sampling = sampling;
+  task->goal_axis = axis;
+  task->goal_angle = angle;
+}
+
+json GoalDistribution::to_json() const {
+  return {{"goal_sampling", enum_name(sampling)},
+          {"goal_axis", enum_name(axis)},
+          {"goal_angle", {angle[0], angle[1]}}};
+}
+
+void GoalStage::validate(const std::string& path) const {
+  if (goal_angle[0] > goal_angle[1])
+    throw ConfigError(path + ".goal_angle", "range must have lo <= hi");
+}
+
+GoalCurriculum::GoalCurriculum(GoalCurriculumConfig config, const TaskConfig& task)
+    : config_(std::move(config)), final_(GoalDistribution::of(task)) {}
+
+GoalDistribution GoalCurriculum::goals_of(int stage) const {
+  if (stage < 0 || stage > final_stage())
+    throw std::out_of_range("GoalCurriculum: stage " + std::to_string(stage) + " of 0.." +
+                            std::to_string(final_stage()));
+  if (stage == final_stage()) return final_;
+  const GoalStage& s = config_.stages[static_cast<std::size_t>(stage)];
+  return {s.goal_sampling, s.goal_axis, s.goal_angle};
+}
+
+double GoalCurriculum::advance_at() const {
+  return at_final() ? 0.0 : config_.stages[static_cast<std::size_t>(stage_)].advance_at;
+}
+
+bool GoalCurriculum::observe(double success_rate) {
+  if (at_final() || !(success_rate >= advance_at())) return false;
+  ++stage_;
+  return true;
+}
+
+json GoalCurriculum::state() const {
+  json stages = json::array();
+  for (int s = 0; s <= final_stage(); ++s) stages.push_back(goals_of(s).to_json());
+  return {{"stage", stage_}, {"stages", stages}};
+}
+
+void GoalCurriculum::restore(const json& state, const std::string& source) {
+  const json mine = this->state();
+  if (!state.is_object() || !state.contains("stage") || !state["stage"].is_number_integer() ||
+      !state.contains("stages"))
+    throw RunError(source + ": the curriculum state is damaged");
+  if (state["stages"] != mine["stages"])
+    throw RunError(source + ": written by a curriculum of other stages (" +
+                   state["stages"].dump() + ") than this run's (" + mine["stages"].dump() +
+                   "); resume with the same curriculum.stages and env.task goals");
+  const int s = state["stage"].get<int>();
+  if (s < 0 || s > final_stage())
+    throw RunError(source + ": curriculum stage " + std::to_string(s) + " out of 0.." +
+                   std::to_string(final_stage()));
+  stage_ = s;
+}
+
+}  // namespace reorient

@@ -1,0 +1,107 @@
+// A goal curriculum for the in-hand task. The paper's goals (IsaacLab's sampler: an orientation
+// anywhere, so the object must often turn by more than pi/2) are too hard to learn from scratch
+// here: a teacher trained on them for an hour scores about 1/100. Small rotations about the palm
+// normal are learnt in minutes, and a policy that turns the object a little is a good start for
+// turning it further. So training starts on easy goals and moves on as the policy masters them.
+//
+// Stages: config.stages lists easier goal distributions (each a TaskConfig goal_sampling /
+// goal_axis / goal_angle triple); after the last listed stage comes the task's own goals (the
+// env's task config; the paper's when it keeps the default "isaaclab"), the final stage.
+// Rule: training's periodic deterministic evaluation runs on the current stage's goals; when the
+// fraction of trials reoriented reaches the stage's `advance_at`, the run moves one stage on
+// (one per evaluation), and the envs draw their next goals from it. The stage is saved in the
+// policy checkpoint, so a resumed run continues where it was. The run's final evaluation is on
+// the final stage's goals whatever stage was reached.
+//
+// Example:
+//   GoalCurriculum cur(cfg.curriculum, cfg.env.task);
+//   pool.set_goals(cur.goals());
+//   if (cur.observe(tally.success_rate())) pool.set_goals(cur.goals());   // after an evaluation
+//   json saved = cur.state();  ...  cur.restore(saved, "policy.pt");
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "engine/core/config.h"
+#include "engine/sim/task_config.h"
+
+namespace reorient {
+
+/// What goals are drawn from: TaskConfig's goal_sampling, goal_axis and goal_angle.
+struct GoalDistribution {
+  GoalSampling sampling = GoalSampling::kIsaacLab;
+  GoalAxis axis = GoalAxis::kRandom;
+  std::array<double, 2> angle{0.0, 3.14159265358979};
+
+  static GoalDistribution of(const TaskConfig& task);
+  void apply_to(TaskConfig* task) const;
+  /// {"goal_sampling", "goal_axis", "goal_angle"} as in a task config.
+  json to_json() const;
+  bool operator==(const GoalDistribution& o) const {
+    return sampling == o.sampling && axis == o.axis && angle == o.angle;
+  }
+};
+
+struct GoalStage {
+  GoalSampling goal_sampling = GoalSampling::kRelative;
+  GoalAxis goal_axis = GoalAxis::kZ;
+  std::array<double, 2> goal_angle{0.2, 0.4};
+  double advance_at = 0.8;  ///< fraction of the evaluation's trials reoriented to move on
+
+  template <class V>
+  void visit(V& v) {
+    v("goal_sampling", goal_sampling, "goal orientation distribution of this stage");
+    v("goal_axis", goal_axis, "relative goals: rotation axis (world; z = palm normal)");
+    v("goal_angle", goal_angle, "relative goals: rotation angle range [lo, hi] (rad)",
+      Rule().ge(0).le(3.14159265358979));
+    v("advance_at", advance_at,
+      "fraction of the periodic evaluation's trials reoriented that moves training on",
+      Rule().gt(0).le(1));
+  }
+  void validate(const std::string& path) const;
+};
+
+struct GoalCurriculumConfig {
+  std::vector<GoalStage> stages;  ///< empty: the task's own goals from the start
+
+  template <class V>
+  void visit(V& v) {
+    v("stages", stages,
+      "easier goal distributions trained on first, in order; the task's own goals come last "
+      "(empty: no curriculum)",
+      Rule().max_size(32));
+  }
+};
+
+class GoalCurriculum {
+ public:
+  /// `task`'s goals are the final stage.
+  GoalCurriculum(GoalCurriculumConfig config, const TaskConfig& task);
+
+  bool enabled() const { return !config_.stages.empty(); }
+  int stage() const { return stage_; }  ///< 0 .. final_stage()
+  int final_stage() const { return static_cast<int>(config_.stages.size()); }
+  bool at_final() const { return stage_ == final_stage(); }
+  GoalDistribution goals() const { return goals_of(stage_); }
+  GoalDistribution goals_of(int stage) const;
+  /// The advance threshold of the current stage (none at the final stage: 0).
+  double advance_at() const;
+
+  /// The success rate of an evaluation on the current stage's goals: moves one stage on when it
+  /// reaches advance_at() (never past the final stage). Returns whether it moved.
+  bool observe(double success_rate);
+
+  /// {"stage", "stages": [the goal distributions]} for checkpoints.
+  json state() const;
+  /// Restores state(); RunError naming `source` when its stages are not this config's.
+  void restore(const json& state, const std::string& source);
+
+ private:
+  GoalCurriculumConfig config_;
+  GoalDistribution final_;
+  int stage_ = 0;
+};
+
+}  // namespace reorient
