@@ -45,6 +45,12 @@ const std::vector<Benchmark>& all() {
        "  Bullet Shadow Hand task under random actions: policy steps/s (and per core), physics\n"
        "  steps/s, us per policy step in collision / solver / observation / other.",
        bench_sim},
+      {"train",
+       "reorient bench train [--threads 1,2:1,2] [--iterations 8] [--warmup 2] [--envs 128]\n"
+       "  env steps/s of the small teacher's whole PPO loop (collection + update) per thread\n"
+       "  layout E:T (E env-pool threads, T torch threads; \"2\" = 2:2), with the time split\n"
+       "  into collection and update, against the first layout in the same run.",
+       bench_train},
   };
   return list;
 }

@@ -1,6 +1,10 @@
 #include "engine/learn/ppo.h"
 
+#include <ATen/Parallel.h>
+#include <ATen/ThreadLocalState.h>
+
 #include <algorithm>
+#include <cstdint>
 #include <cmath>
 #include <limits>
 
@@ -73,41 +77,63 @@ UpdateStats Ppo::update(const RolloutStorage& storage, torch::Generator gen) {
   for (int epoch = 0; epoch < cfg_.num_learning_epochs; ++epoch) {
     for (const auto& idx : indices) {
       const MiniBatch mb = storage.gather(idx);
-      auto [mean, std] = model_->distribution(mb.actor_obs);
-      const auto log_prob = ActorCriticImpl::log_prob(mean, std, mb.actions);
-      const auto values = model_->value(mb.critic_obs);
-      const auto entropy = ActorCriticImpl::entropy(std).mean();
-
-      double kl = 0.0;
-      {
-        torch::NoGradGuard no_grad;
-        kl = ActorCriticImpl::kl(mb.old_mean, mb.old_std, mean, std).mean().item<double>();
-      }
+      // The actor's and the critic's losses touch disjoint parameters (the loss is their sum),
+      // so each half runs its forward, backward and gradient clipping on its own thread when
+      // torch has two; inside the parallel region every ATen op runs serially, so the result
+      // is the same at one thread or two. The learning rate is adapted from the KL before the
+      // step, as in one pass.
+      optimizer_->zero_grad();
+      const at::ThreadLocalState caller;  // grad mode etc. for the worker threads
+      double kl = 0.0, surr_v = 0.0, vloss_v = 0.0, entropy_v = 0.0;
+      auto actor_half = [&] {
+        auto [mean, std] = model_->distribution(mb.actor_obs);
+        const auto log_prob = ActorCriticImpl::log_prob(mean, std, mb.actions);
+        const auto entropy = ActorCriticImpl::entropy(std).mean();
+        {
+          torch::NoGradGuard no_grad;
+          kl = ActorCriticImpl::kl(mb.old_mean, mb.old_std, mean, std).mean().item<double>();
+        }
+        auto adv = mb.advantages;
+        if (cfg_.normalize_advantage_per_mini_batch)
+          adv = (adv - adv.mean()) / (adv.std() + 1e-8);
+        const auto surr = surrogate_loss(log_prob, mb.old_log_probs, adv, cfg_.clip_param);
+        const auto loss = surr - cfg_.entropy_coef * entropy;
+        surr_v = surr.item<double>();
+        entropy_v = entropy.item<double>();
+        loss.backward();
+        torch::nn::utils::clip_grad_norm_(actor_params, cfg_.max_grad_norm);
+      };
+      auto critic_half = [&] {
+        const auto values = model_->value(mb.critic_obs);
+        const auto vloss = value_loss(values, mb.old_values, mb.returns, cfg_.clip_param,
+                                      cfg_.use_clipped_value_loss);
+        vloss_v = vloss.item<double>();
+        (cfg_.value_loss_coef * vloss).backward();
+        torch::nn::utils::clip_grad_norm_(critic_params, cfg_.max_grad_norm);
+      };
+      at::parallel_for(0, 2, 1, [&](std::int64_t b, std::int64_t e) {
+        const at::ThreadLocalStateGuard same_state(caller);
+        for (std::int64_t half = b; half < e; ++half) half == 0 ? actor_half() : critic_half();
+      });
       if (n == 0) s.kl_start = kl;
       if (cfg_.schedule == LrSchedule::kAdaptive)
         set_learning_rate(adapt_learning_rate(lr_, kl, cfg_));
-
-      auto adv = mb.advantages;
-      if (cfg_.normalize_advantage_per_mini_batch)
-        adv = (adv - adv.mean()) / (adv.std() + 1e-8);
-      const auto surr = surrogate_loss(log_prob, mb.old_log_probs, adv, cfg_.clip_param);
-      const auto vloss = value_loss(values, mb.old_values, mb.returns, cfg_.clip_param,
-                                    cfg_.use_clipped_value_loss);
-      const auto loss = surr + cfg_.value_loss_coef * vloss - cfg_.entropy_coef * entropy;
-      const double loss_v = loss.item<double>();
+      const double loss_v = surr_v + cfg_.value_loss_coef * vloss_v - cfg_.entropy_coef * entropy_v;
       if (!std::isfinite(loss_v) || !std::isfinite(kl)) {
         s.finite = false;
         break;
       }
-      optimizer_->zero_grad();
-      loss.backward();
-      torch::nn::utils::clip_grad_norm_(actor_params, cfg_.max_grad_norm);
-      torch::nn::utils::clip_grad_norm_(critic_params, cfg_.max_grad_norm);
-      optimizer_->step();
+      // Adam's per-tensor ops are each too small to share between threads (ATen would split
+      // the larger ones and wake a thread per op, 4x slower measured): one thread runs the step
+      // inside a parallel region, so its ops run serially.
+      at::parallel_for(0, 2, 1, [&](std::int64_t b, std::int64_t) {
+        const at::ThreadLocalStateGuard same_state(caller);
+        if (b == 0) optimizer_->step();
+      });
 
-      s.surrogate_loss += surr.item<double>();
-      s.value_loss += vloss.item<double>();
-      s.entropy += entropy.item<double>();
+      s.surrogate_loss += surr_v;
+      s.value_loss += vloss_v;
+      s.entropy += entropy_v;
       s.kl += kl;
       ++n;
     }

@@ -179,6 +179,35 @@ TEST(PolicyJobs, TeacherTrainsAndEvaluatesOnTheHand) {
   EXPECT_EQ(obj["videos"][0]["frames"], frames);
 }
 
+// Both cores for one run: the env pool on two threads and the update's actor and critic halves
+// on torch's two threads give the same policy, bit for bit, as one thread of each (the
+// minibatch sizes are large enough that ATen would split its ops if it could).
+TEST(PolicyJobs, TwoThreadsTrainTheSamePolicyBitForBit) {
+  const auto& r = builtin_registry();
+  auto train = [&](int threads, const std::string& dir) {
+    json config = {{"env", {{"num_envs", 8}, {"threads", threads}, {"task", {{"episode_length", 12}}}}},
+                   {"torch_threads", threads},
+                   {"ppo", {{"policy", {{"actor_hidden", {256, 128}}, {"critic_hidden", {256, 128}}}},
+                            {"runner", {{"iterations", 2}, {"num_steps_per_env", 64}}}}}};
+    MemoryContext ctx(fs::temp_directory_path() / dir);
+    r.find("policy.train")->run(r.validate({{"kind", "policy.train"}, {"config", config}}).config,
+                                ctx);
+    return learn::load_policy(ctx.artifacts_dir() / "policy.pt");
+  };
+  const learn::ActorCritic one = train(1, "reorient_policy_threads_1");
+  const learn::ActorCritic two = train(2, "reorient_policy_threads_2");
+  nn::set_torch_threads(1);
+  const auto a = one->named_parameters();
+  const auto b = two->named_parameters();
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& p : a) {
+    ASSERT_TRUE(b.contains(p.key()));
+    EXPECT_TRUE(torch::equal(p.value(), b[p.key()])) << p.key();
+  }
+  for (const auto& p : one->named_buffers())
+    EXPECT_TRUE(torch::equal(p.value(), two->named_buffers()[p.key()])) << p.key();
+}
+
 // eval.every: the protocol's deterministic trials during training; policy_best.pt is the first
 // checkpoint with the most successes, and a resumed run (into another directory) keeps it.
 TEST(PolicyJobs, TrainingEvaluationKeepsTheBestCheckpoint) {
