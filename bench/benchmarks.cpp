@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <sstream>
 
 namespace reorient::bench {
 
@@ -53,6 +54,20 @@ const std::vector<Benchmark>& all() {
        bench_train},
   };
   return list;
+}
+
+std::vector<std::string> comma_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) out.push_back(item);
+  return out;
+}
+
+std::vector<int> int_list(const std::string& s) {
+  std::vector<int> out;
+  for (const std::string& item : comma_list(s)) out.push_back(std::stoi(item));
+  return out;
 }
 
 void emit(const std::string& bench, json m) {

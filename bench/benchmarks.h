@@ -22,6 +22,11 @@ const std::vector<Benchmark>& all();
 /// Prints one measurement as a JSON line (adds "bench": name).
 void emit(const std::string& bench, json measurement);
 
+/// The items of a comma-separated option value ("1,16,64" -> {"1", "16", "64"}).
+std::vector<std::string> comma_list(const std::string& s);
+/// The same as integers (std::invalid_argument on an item that is not one).
+std::vector<int> int_list(const std::string& s);
+
 /// Seconds per call of f, timed over at least `min_seconds` after one warm-up call.
 double time_per_call(const std::function<void()>& f, double min_seconds = 0.5, int min_calls = 3);
 

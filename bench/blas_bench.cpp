@@ -11,10 +11,7 @@ int bench_blas(const std::vector<std::string>& args) {
   std::vector<int> sizes = {256, 512, 1024};
   for (std::size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "--sizes" && i + 1 < args.size()) {
-      sizes.clear();
-      std::stringstream ss(args[++i]);
-      std::string tok;
-      while (std::getline(ss, tok, ',')) sizes.push_back(std::stoi(tok));
+      sizes = int_list(args[++i]);
     } else {
       std::fprintf(stderr, "bench blas: unknown argument %s\n", args[i].c_str());
       return 2;

@@ -20,22 +20,6 @@
 namespace reorient::bench {
 namespace {
 
-std::vector<int> parse_list(const std::string& s) {
-  std::vector<int> out;
-  std::stringstream ss(s);
-  std::string tok;
-  while (std::getline(ss, tok, ',')) out.push_back(std::stoi(tok));
-  return out;
-}
-
-std::vector<std::string> parse_words(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string tok;
-  while (std::getline(ss, tok, ',')) out.push_back(tok);
-  return out;
-}
-
 /// Seconds per training step on `batch` clouds (batch/2 pairs through the metric loss) or per
 /// inference call; `composed` keeps inference on the ATen path (set_fast_inference(false)).
 double time_cpp(const nn::EncoderConfig& cfg, int batch, bool train, double seconds,
@@ -134,12 +118,12 @@ int bench_encoder(const std::vector<std::string>& args) {
       if (i + 1 >= args.size()) throw std::invalid_argument(args[i] + " needs a value");
       return args[++i];
     };
-    if (args[i] == "--presets") presets = parse_words(next());
-    else if (args[i] == "--batches") batches_small = batches_paper = parse_list(next());
+    if (args[i] == "--presets") presets = comma_list(next());
+    else if (args[i] == "--batches") batches_small = batches_paper = int_list(next());
     else if (args[i] == "--seconds") seconds = std::stod(next());
     else if (args[i] == "--repeats") repeats = std::max(1, std::stoi(next()));
-    else if (args[i] == "--modes") modes = parse_words(next());
-    else if (args[i] == "--baselines") variants = parse_words(next());
+    else if (args[i] == "--modes") modes = comma_list(next());
+    else if (args[i] == "--baselines") variants = comma_list(next());
     else if (args[i] == "--no-baseline") baseline = false;
     else {
       std::fprintf(stderr, "bench encoder: unknown argument %s\n", args[i].c_str());

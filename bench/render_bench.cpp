@@ -21,10 +21,7 @@ int bench_render(const std::vector<std::string>& args) {
   std::string scene = "primitives";
   for (std::size_t i = 0; i + 1 < args.size(); i += 2) {
     if (args[i] == "--envs") {
-      env_counts.clear();
-      std::stringstream ss(args[i + 1]);
-      std::string tok;
-      while (std::getline(ss, tok, ',')) env_counts.push_back(std::stoi(tok));
+      env_counts = int_list(args[i + 1]);
     } else if (args[i] == "--seconds") {
       seconds = std::stod(args[i + 1]);
     } else if (args[i] == "--points") {
@@ -39,10 +36,7 @@ int bench_render(const std::vector<std::string>& args) {
     } else if (args[i] == "--lod") {
       options.sensor_lod_error_m = std::stod(args[i + 1]);
     } else if (args[i] == "--objects") {
-      objects.clear();
-      std::stringstream ss(args[i + 1]);
-      std::string tok;
-      while (std::getline(ss, tok, ',')) objects.push_back(tok);
+      objects = comma_list(args[i + 1]);
     } else {
       std::fprintf(stderr, "bench render: unknown option %s\n", args[i].c_str());
       return 2;

@@ -16,14 +16,6 @@
 namespace reorient::bench {
 namespace {
 
-std::vector<int> parse_list(const std::string& s) {
-  std::vector<int> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) out.push_back(std::stoi(item));
-  return out;
-}
-
 // CPU seconds of this process (all threads): on a shared machine, wall-clock rates measure the
 // share of the cores we got; policy steps per CPU second measure the simulator.
 double process_cpu_seconds() {
@@ -46,8 +38,8 @@ int bench_sim(const std::vector<std::string>& args) {
   int solver_iterations = TaskConfig{}.solver_iterations;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const bool has = i + 1 < args.size();
-    if (args[i] == "--envs" && has) envs = parse_list(args[++i]);
-    else if (args[i] == "--threads" && has) threads = parse_list(args[++i]);
+    if (args[i] == "--envs" && has) envs = int_list(args[++i]);
+    else if (args[i] == "--threads" && has) threads = int_list(args[++i]);
     else if (args[i] == "--seconds" && has) seconds = std::stod(args[++i]);
     else if (args[i] == "--object" && has) object = args[++i];
     else if (args[i] == "--solver-iterations" && has) solver_iterations = std::stoi(args[++i]);

@@ -3,7 +3,6 @@
 // (256, 128)) per thread configuration: env-pool threads stepping the physics and torch's
 // threads for the networks (the policy's actions during collection and the update). The first
 // configuration is the baseline the others are reported against, measured in the same run.
-#include <sstream>
 #include <string>
 #include <thread>
 
@@ -15,14 +14,6 @@
 
 namespace reorient::bench {
 namespace {
-
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) out.push_back(item);
-  return out;
-}
 
 /// "E:T": E env threads, T torch threads ("2" alone: both).
 std::pair<int, int> parse_layout(const std::string& s) {
@@ -38,7 +29,7 @@ int bench_train(const std::vector<std::string>& args) {
   int iterations = 8, warmup = 2, envs = 128;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const bool has = i + 1 < args.size();
-    if (args[i] == "--threads" && has) layouts = split_list(args[++i]);
+    if (args[i] == "--threads" && has) layouts = comma_list(args[++i]);
     else if (args[i] == "--iterations" && has) iterations = std::stoi(args[++i]);
     else if (args[i] == "--warmup" && has) warmup = std::stoi(args[++i]);
     else if (args[i] == "--envs" && has) envs = std::stoi(args[++i]);

@@ -21,14 +21,6 @@
 namespace reorient::bench {
 namespace {
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) out.push_back(item);
-  return out;
-}
-
 EnvPoolConfig task_env(int envs, int threads, ActorLayout layout) {
   EnvPoolConfig c;
   c.num_envs = envs;
@@ -53,8 +45,8 @@ int bench_vision(const std::vector<std::string>& args) {
       (std::filesystem::path(REORIENT_SOURCE_DIR) / "models/encoder_small/encoder.pt").string();
   for (std::size_t i = 0; i < args.size(); ++i) {
     const bool has = i + 1 < args.size();
-    if (args[i] == "--envs" && has) env_list = split(args[++i]);
-    else if (args[i] == "--sensors" && has) sensors = split(args[++i]);
+    if (args[i] == "--envs" && has) env_list = comma_list(args[++i]);
+    else if (args[i] == "--sensors" && has) sensors = comma_list(args[++i]);
     else if (args[i] == "--seconds" && has) seconds = std::stod(args[++i]);
     else if (args[i] == "--threads" && has) threads = std::stoi(args[++i]);
     else if (args[i] == "--encoder" && has) encoder_path = args[++i];
