@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <iostream>
 #include <sstream>
+#include <stdexcept>
 
 namespace reorient::bench {
 
@@ -64,9 +65,23 @@ std::vector<std::string> comma_list(const std::string& s) {
   return out;
 }
 
+int whole_number(const std::string& s) {
+  std::size_t used = 0;
+  int v = 0;
+  try {
+    v = std::stoi(s, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != s.size())
+    throw std::invalid_argument("expected a whole number, got \"" + s + "\"");
+  return v;
+}
+
 std::vector<int> int_list(const std::string& s) {
   std::vector<int> out;
-  for (const std::string& item : comma_list(s)) out.push_back(std::stoi(item));
+  for (const std::string& item : comma_list(s)) out.push_back(whole_number(item));
+  if (out.empty()) throw std::invalid_argument("expected whole numbers separated by commas, got \"" + s + "\"");
   return out;
 }
 

@@ -24,7 +24,9 @@ void emit(const std::string& bench, json measurement);
 
 /// The items of a comma-separated option value ("1,16,64" -> {"1", "16", "64"}).
 std::vector<std::string> comma_list(const std::string& s);
-/// The same as integers (std::invalid_argument on an item that is not one).
+/// A whole number ("12"; std::invalid_argument naming the text otherwise: "12x", "").
+int whole_number(const std::string& s);
+/// comma_list's items as whole numbers (std::invalid_argument on an item that is not one).
 std::vector<int> int_list(const std::string& s);
 
 /// Seconds per call of f, timed over at least `min_seconds` after one warm-up call.

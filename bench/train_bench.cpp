@@ -18,8 +18,11 @@ namespace {
 /// "E:T": E env threads, T torch threads ("2" alone: both).
 std::pair<int, int> parse_layout(const std::string& s) {
   const auto colon = s.find(':');
-  if (colon == std::string::npos) return {std::stoi(s), std::stoi(s)};
-  return {std::stoi(s.substr(0, colon)), std::stoi(s.substr(colon + 1))};
+  const int e = whole_number(s.substr(0, colon));
+  const int t = colon == std::string::npos ? e : whole_number(s.substr(colon + 1));
+  if (e < 1 || t < 1)
+    throw std::invalid_argument("--threads: a layout is E:T with E, T >= 1, got \"" + s + "\"");
+  return {e, t};
 }
 
 }  // namespace
@@ -30,9 +33,9 @@ int bench_train(const std::vector<std::string>& args) {
   for (std::size_t i = 0; i < args.size(); ++i) {
     const bool has = i + 1 < args.size();
     if (args[i] == "--threads" && has) layouts = comma_list(args[++i]);
-    else if (args[i] == "--iterations" && has) iterations = std::stoi(args[++i]);
-    else if (args[i] == "--warmup" && has) warmup = std::stoi(args[++i]);
-    else if (args[i] == "--envs" && has) envs = std::stoi(args[++i]);
+    else if (args[i] == "--iterations" && has) iterations = whole_number(args[++i]);
+    else if (args[i] == "--warmup" && has) warmup = whole_number(args[++i]);
+    else if (args[i] == "--envs" && has) envs = whole_number(args[++i]);
     else {
       std::fprintf(stderr, "bench train: unknown argument %s\n", args[i].c_str());
       return 2;
@@ -42,13 +45,14 @@ int bench_train(const std::vector<std::string>& args) {
     std::fprintf(stderr, "bench train: --iterations and --envs must be >= 1, --warmup >= 0\n");
     return 2;
   }
+  std::vector<std::pair<int, int>> parsed;
+  for (const std::string& l : layouts) parsed.push_back(parse_layout(l));
   emit("train", json{{"hardware_threads", std::thread::hardware_concurrency()},
                      {"envs", envs},
                      {"iterations", iterations},
                      {"task", "configs/policy_teacher_small.json"}});
   double baseline = 0;
-  for (const std::string& l : layouts) {
-    const auto [env_threads, torch_threads] = parse_layout(l);
+  for (const auto& [env_threads, torch_threads] : parsed) {
     nn::set_torch_threads(torch_threads);
     EnvPoolConfig c;
     c.num_envs = envs;
