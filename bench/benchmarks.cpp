@@ -85,6 +85,19 @@ std::vector<int> int_list(const std::string& s) {
   return out;
 }
 
+EnvPoolConfig small_teacher_env(int envs, int threads, ActorLayout layout) {
+  EnvPoolConfig c;
+  c.num_envs = envs;
+  c.threads = threads;
+  c.actor_layout = layout;
+  c.seed = 1;
+  c.task.object_reset_rotation = ResetRotation::kIdentity;
+  c.task.goal_sampling = GoalSampling::kRelative;
+  c.task.goal_axis = GoalAxis::kZ;
+  c.task.goal_angle = {0.2, 0.4};
+  return c;
+}
+
 void emit(const std::string& bench, json m) {
   json line = json::object();
   line["bench"] = bench;

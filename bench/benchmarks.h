@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "engine/core/config.h"
+#include "engine/sim/env_pool.h"
 
 namespace reorient::bench {
 
@@ -28,6 +29,10 @@ std::vector<std::string> comma_list(const std::string& s);
 int whole_number(const std::string& s);
 /// comma_list's items as whole numbers (std::invalid_argument on an item that is not one).
 std::vector<int> int_list(const std::string& s);
+
+/// The small teacher's task (configs/policy_teacher_small.json: the cube from the identity,
+/// goals 0.2-0.4 rad about the palm normal), seed 1, for the benchmarks that step it.
+EnvPoolConfig small_teacher_env(int envs, int threads, ActorLayout layout = ActorLayout::kTeacher);
 
 /// Seconds per call of f, timed over at least `min_seconds` after one warm-up call.
 double time_per_call(const std::function<void()>& f, double min_seconds = 0.5, int min_calls = 3);

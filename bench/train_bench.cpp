@@ -54,15 +54,7 @@ int bench_train(const std::vector<std::string>& args) {
   double baseline = 0;
   for (const auto& [env_threads, torch_threads] : parsed) {
     nn::set_torch_threads(torch_threads);
-    EnvPoolConfig c;
-    c.num_envs = envs;
-    c.threads = env_threads;
-    c.seed = 1;
-    c.task.object_reset_rotation = ResetRotation::kIdentity;
-    c.task.goal_sampling = GoalSampling::kRelative;
-    c.task.goal_axis = GoalAxis::kZ;
-    c.task.goal_angle = {0.2, 0.4};
-    SimVecEnv env(c);
+    SimVecEnv env(small_teacher_env(envs, env_threads));
     learn::IdentityActorInput input(env.spec());
     learn::PpoConfig ppo = learn::ppo_preset(Preset::kSmall);
     ppo.policy.actor_hidden = {256, 128};

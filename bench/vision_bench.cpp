@@ -19,24 +19,6 @@
 #include "engine/nn/threads.h"
 
 namespace reorient::bench {
-namespace {
-
-EnvPoolConfig task_env(int envs, int threads, ActorLayout layout) {
-  EnvPoolConfig c;
-  c.num_envs = envs;
-  c.threads = threads;
-  c.actor_layout = layout;
-  c.seed = 1;
-  // The small teacher's task (configs/policy_teacher_small.json).
-  c.task.object_reset_rotation = ResetRotation::kIdentity;
-  c.task.goal_sampling = GoalSampling::kRelative;
-  c.task.goal_axis = GoalAxis::kZ;
-  c.task.goal_angle = {0.2, 0.4};
-  return c;
-}
-
-}  // namespace
-
 int bench_vision(const std::vector<std::string>& args) {
   std::vector<std::string> env_list = {"1", "16", "64", "128"}, sensors = {"points", "render"};
   double seconds = 3.0;
@@ -77,7 +59,7 @@ int bench_vision(const std::vector<std::string>& args) {
     torch::manual_seed(0);
     // The baseline: the teacher layout, physics + the policy.
     {
-      SimVecEnv env(task_env(n, threads, ActorLayout::kTeacher));
+      SimVecEnv env(small_teacher_env(n, threads, ActorLayout::kTeacher));
       learn::ActorCritic model(env.spec().actor_dim, env.spec().critic_dim, 20, net);
       learn::VecStep s = env.reset();
       double physics = 0, policy = 0;
@@ -103,7 +85,7 @@ int bench_vision(const std::vector<std::string>& args) {
       vc.num_points = encoder->config().num_points;
       std::unique_ptr<VisionVecEnv> env;
       try {
-        env = std::make_unique<VisionVecEnv>(task_env(n, threads, ActorLayout::kProprio), vc);
+        env = std::make_unique<VisionVecEnv>(small_teacher_env(n, threads, ActorLayout::kProprio), vc);
       } catch (const std::exception& e) {
         emit("vision", json{{"layout", "ours"}, {"sensor", sensor}, {"envs", n},
                             {"skipped", e.what()}});
