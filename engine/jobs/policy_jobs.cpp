@@ -117,21 +117,24 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
   eval::BestCheckpoint best(ctx);
   double eval_s = 0;
   // The protocol on the goals of curriculum stage `stage`.
-  auto protocol = [&](int stage) {
+  auto protocol = [&](int stage, EvalActions actions) {
     EnvPoolConfig env_cfg = eval::protocol_env(cfg.env, cfg.env.task.object, cfg.eval.trials);
     env_cfg.seed = cfg.eval.seed;
     curriculum.goals_of(stage).apply_to(&env_cfg.task);
     PolicyEnv eval_env = make_policy_env(cfg.method, env_cfg, vision, encoder,
                                          cfg.encoder.checkpoint, "config.eval");
+    std::optional<torch::Generator> sample;
+    if (actions == EvalActions::kStochastic)
+      sample = at::make_generator<at::CPUGeneratorImpl>(cfg.eval.seed * 7919ULL + 1);
     eval::EpisodeTally t;
     t.add(eval::run_episodes(runner.model(), *eval_env.input, eval_env.env(),
-                             env_cfg.task.episode_length + 1));
+                             env_cfg.task.episode_length + 1, {}, sample));
     return t;
   };
   auto evaluate = [&](int iteration) {
     const Stopwatch sw;
     const int stage = curriculum.stage();
-    const eval::EpisodeTally t = protocol(stage);
+    const eval::EpisodeTally t = protocol(stage, cfg.eval.actions);
     eval::report_validation(ctx, iteration, t);
     const bool better = best.improves(t, stage);
     if (better) {
@@ -139,7 +142,8 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
       best.record(iteration, t, cfg.eval.seed, stage);
     }
     eval_s += sw.seconds();
-    ctx.log("evaluation at iteration " + std::to_string(iteration) +
+    ctx.log(std::string(cfg.eval.actions == EvalActions::kStochastic ? "stochastic " : "") +
+            "evaluation at iteration " + std::to_string(iteration) +
             (curriculum.enabled() ? " (curriculum stage " + std::to_string(stage) + ")" : "") +
             ": " + std::to_string(t.reoriented) + "/" + std::to_string(t.episodes) +
             " reoriented, " + std::to_string(t.drops) + " drops, " +
@@ -190,14 +194,16 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
     summary["curriculum"] = curriculum.state();
     // The final evaluation: the last policy on the task's own goals, whatever stage was reached.
     if (done) {
-      const eval::EpisodeTally t = protocol(curriculum.final_stage());
+      const eval::EpisodeTally t = protocol(curriculum.final_stage(), cfg.eval.actions);
       json f = t.protocol_json();
+      f["actions"] = enum_name(cfg.eval.actions);
       f["goals"] = curriculum.goals_of(curriculum.final_stage()).to_json();
       f["iteration"] = runner.iteration();
       f["seed"] = cfg.eval.seed;
       summary["final_eval"] = f;
       ctx.metric(runner.iteration(), "final_eval_success_rate", t.success_rate());
-      ctx.log("final evaluation on the task's goals: " + std::to_string(t.reoriented) + "/" +
+      ctx.log("final evaluation (" + std::string(enum_name(cfg.eval.actions)) +
+              " actions) on the task's goals: " + std::to_string(t.reoriented) + "/" +
               std::to_string(t.episodes) + " reoriented, " + std::to_string(t.drops) +
               " drops, " + std::to_string(t.timeouts) + " time-outs");
     }

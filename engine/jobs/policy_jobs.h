@@ -49,20 +49,34 @@ namespace reorient {
 
 class JobRegistry;
 
-/// Validation during training: every `every` iterations, `trials` deterministic trials of the
-/// policy.eval protocol on the training task (seeded apart from training and from the protocol's
-/// default seed); the best checkpoint by successes is kept as artifacts/policy_best.pt with its
-/// figures in artifacts/policy_best.json.
+/// The protocol's actions: the policy mean (the paper's), or samples of its Gaussian (a
+/// diagnostic: how much of a policy's success comes from its noise).
+enum class EvalActions { kDeterministic, kStochastic };
+REORIENT_ENUM_NAMES(EvalActions, {EvalActions::kDeterministic, "deterministic"},
+                    {EvalActions::kStochastic, "stochastic"})
+
+/// Validation during training: every `every` iterations, `trials` trials of the policy.eval
+/// protocol on the training task (seeded apart from training and from the protocol's default
+/// seed); the best checkpoint by successes is kept as artifacts/policy_best.pt with its figures
+/// in artifacts/policy_best.json. Actions are the policy mean, or (`actions: "stochastic"`)
+/// samples of its Gaussian, as in training: early in training a teacher reaches goals in 97 % of
+/// its training episodes while its mean reaches 20 % of the same goals (the noise turns the
+/// object; the mean holds it still), so a goal curriculum judged on the mean waits on that gap.
+/// The noise is drawn from a generator seeded by `seed`, the same draws every validation.
 struct PolicyTrainEvalConfig {
   int every = 0;                  ///< iterations between evaluations (0 = off)
   int trials = 100;               ///< trials per evaluation (one env each)
   std::int64_t seed = 20261216;   ///< seed of the evaluation envs (the same trials every time)
+  EvalActions actions = EvalActions::kDeterministic;
 
   template <class V>
   void visit(V& v) {
-    v("every", every, "iterations between deterministic evaluations (0 = off)", Rule().ge(0));
+    v("every", every, "iterations between evaluations (0 = off)", Rule().ge(0));
     v("trials", trials, "trials per evaluation", Rule().ge(1).le(4096));
     v("seed", seed, "seed of the evaluation environments", Rule().ge(0));
+    v("actions", actions,
+      "the validation's actions: \"deterministic\" (the policy mean, the protocol's) or "
+      "\"stochastic\" (samples, as in training); the best checkpoint and the curriculum follow it");
   }
 };
 
@@ -77,12 +91,6 @@ struct PolicyEncoderConfig {
       Rule().path());
   }
 };
-
-/// The protocol's actions: the policy mean (the paper's), or samples of its Gaussian (a
-/// diagnostic: how much of a policy's success comes from its noise).
-enum class EvalActions { kDeterministic, kStochastic };
-REORIENT_ENUM_NAMES(EvalActions, {EvalActions::kDeterministic, "deterministic"},
-                    {EvalActions::kStochastic, "stochastic"})
 
 struct PolicyTrainJobConfig {
   PolicyMethod method = PolicyMethod::kTeacher;

@@ -7,19 +7,21 @@
 namespace reorient {
 
 GoalDistribution GoalDistribution::of(const TaskConfig& task) {
-  return {task.goal_sampling, task.goal_axis, task.goal_angle};
+  return {task.goal_sampling, task.goal_axis, task.goal_angle, task.object_reset_rotation};
 }
 
 void GoalDistribution::apply_to(TaskConfig* task) const {
   task->goal_sampling = sampling;
   task->goal_axis = axis;
   task->goal_angle = angle;
+  task->object_reset_rotation = reset;
 }
 
 json GoalDistribution::to_json() const {
   return {{"goal_sampling", enum_name(sampling)},
           {"goal_axis", enum_name(axis)},
-          {"goal_angle", {angle[0], angle[1]}}};
+          {"goal_angle", {angle[0], angle[1]}},
+          {"object_reset_rotation", enum_name(reset)}};
 }
 
 void GoalStage::validate(const std::string& path) const {
@@ -36,7 +38,7 @@ GoalDistribution GoalCurriculum::goals_of(int stage) const {
                             std::to_string(final_stage()));
   if (stage == final_stage()) return final_;
   const GoalStage& s = config_.stages[static_cast<std::size_t>(stage)];
-  return {s.goal_sampling, s.goal_axis, s.goal_angle};
+  return {s.goal_sampling, s.goal_axis, s.goal_angle, s.object_reset_rotation};
 }
 
 double GoalCurriculum::advance_at() const {

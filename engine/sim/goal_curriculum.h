@@ -5,8 +5,17 @@
 // turning it further. So training starts on easy goals and moves on as the policy masters them.
 //
 // Stages: config.stages lists easier goal distributions (each a TaskConfig goal_sampling /
-// goal_axis / goal_angle triple); after the last listed stage comes the task's own goals (the
-// env's task config; the paper's when it keeps the default "isaaclab"), the final stage.
+// goal_axis / goal_angle triple, with the object's reset orientation); after the last listed
+// stage comes the task's own goals and reset (the env's task config; the paper's when it keeps
+// the defaults "isaaclab"), the final stage.
+// Why a stage sets the reset orientation too: a relative goal is drawn at reset from the
+// orientation the object is spawned in, and an object spawned anywhere (IsaacLab's reset) falls
+// onto the palm and tumbles onto a face: it turns by 0.46 rad on average (up to 0.88) about any
+// axis before the policy acts, where an upright cube settles into the palm's slope by 0.17 rad
+// the same way every time (tests/sim/reorient_env_test.cpp). Two teacher runs alike in all but
+// the reset, on 0.2-0.4 rad goals about the palm normal: 97 % of training episodes reached a goal
+// at iteration 650 with the identity reset, 31 % with IsaacLab's. So the easy stages reset the
+// object to the identity (the default) and the final stage uses the task's reset.
 // Rule: training's periodic deterministic evaluation runs on the current stage's goals; when the
 // fraction of trials reoriented reaches the stage's `advance_at`, the run moves one stage on
 // (one per evaluation), and the envs draw their next goals from it. The stage is saved in the
@@ -34,13 +43,14 @@ struct GoalDistribution {
   GoalSampling sampling = GoalSampling::kIsaacLab;
   GoalAxis axis = GoalAxis::kRandom;
   std::array<double, 2> angle{0.0, 3.14159265358979};
+  ResetRotation reset = ResetRotation::kIsaacLab;  ///< the object's orientation at reset
 
   static GoalDistribution of(const TaskConfig& task);
   void apply_to(TaskConfig* task) const;
-  /// {"goal_sampling", "goal_axis", "goal_angle"} as in a task config.
+  /// {"goal_sampling", "goal_axis", "goal_angle", "object_reset_rotation"} as in a task config.
   json to_json() const;
   bool operator==(const GoalDistribution& o) const {
-    return sampling == o.sampling && axis == o.axis && angle == o.angle;
+    return sampling == o.sampling && axis == o.axis && angle == o.angle && reset == o.reset;
   }
 };
 
@@ -48,6 +58,7 @@ struct GoalStage {
   GoalSampling goal_sampling = GoalSampling::kRelative;
   GoalAxis goal_axis = GoalAxis::kZ;
   std::array<double, 2> goal_angle{0.2, 0.4};
+  ResetRotation object_reset_rotation = ResetRotation::kIdentity;  ///< see the header
   double advance_at = 0.8;  ///< fraction of the evaluation's trials reoriented to move on
 
   template <class V>
@@ -56,6 +67,9 @@ struct GoalStage {
     v("goal_axis", goal_axis, "relative goals: rotation axis (world; z = palm normal)");
     v("goal_angle", goal_angle, "relative goals: rotation angle range [lo, hi] (rad)",
       Rule().ge(0).le(3.14159265358979));
+    v("object_reset_rotation", object_reset_rotation,
+      "the object's orientation at reset in this stage (identity: an upright cube lands "
+      "upright, so relative goals stay what they say)");
     v("advance_at", advance_at,
       "fraction of the periodic evaluation's trials reoriented that moves training on",
       Rule().gt(0).le(1));

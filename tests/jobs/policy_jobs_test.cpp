@@ -279,6 +279,10 @@ TEST(PolicyJobs, GoalCurriculumAdvancesAtEvaluationsAndResumesItsStage) {
   EXPECT_EQ(ctx.summary_json["curriculum"]["stage"], 1);
   EXPECT_EQ(ctx.summary_json["curriculum"]["stages"].size(), 3u);
   EXPECT_EQ(ctx.summary_json["final_eval"]["goals"]["goal_sampling"], "isaaclab");
+  // The easy stages reset the object upright; the final stage is the task's reset (IsaacLab's).
+  EXPECT_EQ(ctx.summary_json["curriculum"]["stages"][0]["object_reset_rotation"], "identity");
+  EXPECT_EQ(ctx.summary_json["final_eval"]["goals"]["object_reset_rotation"], "isaaclab");
+  EXPECT_EQ(ctx.summary_json["final_eval"]["actions"], "deterministic");
   EXPECT_EQ(ctx.summary_json["final_eval"]["trials"], 2);
   EXPECT_TRUE(ctx.has_metric("final_eval_success_rate"));
   EXPECT_EQ(learn::read_checkpoint_meta(ctx.artifacts_dir() / "policy.pt")["job_state"]
@@ -318,6 +322,34 @@ TEST(PolicyJobs, GoalCurriculumAdvancesAtEvaluationsAndResumesItsStage) {
   bad_stage["curriculum"]["stages"][0]["advance_at"] = 0;
   EXPECT_EQ(field_of({{"kind", "policy.train"}, {"config", bad_stage}}),
             "config.curriculum.stages[0].advance_at");
+}
+
+// Stochastic validation samples the policy's Gaussian, from a generator seeded by eval.seed: the
+// same figures on a rerun, others than the policy mean's (the final evaluation follows it too).
+TEST(PolicyJobs, StochasticValidationIsSeededAndDiffersFromTheMean) {
+  const auto& r = builtin_registry();
+  const json easy = {{"goal_sampling", "relative"}, {"goal_angle", {0.0, 0.0}}, {"advance_at", 1.0}};
+  auto final_eval = [&](const std::string& actions, const std::string& name) {
+    const json config = {
+        {"env", {{"num_envs", 2}, {"task", {{"episode_length", 12}}}}},
+        {"eval", {{"every", 1}, {"trials", 4}, {"actions", actions}}},
+        {"curriculum", {{"stages", {easy}}}},
+        {"ppo", {{"policy", {{"actor_hidden", {16}}, {"critic_hidden", {16}}, {"init_std", 1.0}}},
+                 {"runner", {{"iterations", 1}, {"num_steps_per_env", 4}}}}}};
+    MemoryContext ctx(fs::temp_directory_path() / name);
+    r.find("policy.train")->run(r.validate({{"kind", "policy.train"}, {"config", config}}).config,
+                                ctx);
+    EXPECT_EQ(ctx.summary_json["final_eval"]["actions"], actions);
+    return ctx.summary_json["final_eval"];
+  };
+  const json mean = final_eval("deterministic", "reorient_policy_val_det");
+  const json a = final_eval("stochastic", "reorient_policy_val_sto_a");
+  const json b = final_eval("stochastic", "reorient_policy_val_sto_b");
+  ASSERT_TRUE(a["timeout_mean_rot_dist"].is_number()) << a.dump();
+  EXPECT_EQ(a["timeout_mean_rot_dist"], b["timeout_mean_rot_dist"]);
+  EXPECT_NE(a["timeout_mean_rot_dist"], mean["timeout_mean_rot_dist"]);
+  json bad = {{"eval", {{"every", 1}, {"actions", "noisy"}}}};
+  EXPECT_EQ(field_of({{"kind", "policy.train"}, {"config", bad}}), "config.eval.actions");
 }
 
 /// An untrained small encoder saved as encoder.train saves one, trained "on" `objects`.

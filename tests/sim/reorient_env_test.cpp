@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <vector>
 #include <cmath>
 
 #include "engine/core/error.h"
@@ -205,6 +207,48 @@ TEST(ReorientEnv, UniformGoalsFollowTheHaarMeasure) {
   EXPECT_GT(stats::ks_statistic(angles(GoalSampling::kIsaacLab), haar), critical);
 }
 
+// Why the curriculum's easy stages reset the object to the identity: a relative goal is drawn
+// from the orientation the object is spawned in, and a cube spawned anywhere (IsaacLab's reset)
+// falls 4 cm onto the palm and tumbles onto a face, so that orientation is not the one it ends in;
+// an upright cube lands upright (measured: 0.46 rad on average, up to 0.88, against 0.17 rad the
+// same every time). Measured with the hand held open for 1 s after reset.
+TEST(ReorientEnv, ACubeSpawnedAnywhereTumblesOnLandingAnUprightOneDoesNot) {
+  auto turn_on_landing = [](ResetRotation reset) {
+    EnvPoolConfig pc;
+    pc.num_envs = 24;
+    pc.seed = 3;
+    pc.task = resting_config();
+    pc.task.object_reset_rotation = reset;
+    pc.task.goal_sampling = GoalSampling::kRelative;
+    pc.task.goal_angle = {0.0, 0.0};  // the goal is the spawn orientation
+    EnvPool pool(pc);
+    pool.reset();
+    const auto a = hold_zero(pool.task());
+    std::vector<double> turn;
+    for (int i = 0; i < pc.num_envs; ++i) {
+      EnvData& env = pool.env(i);
+      const Eigen::Quaterniond spawn = env.goal();
+      bool fell = false;
+      for (int s = 0; s < 60 && !fell; ++s) fell = env.step(pool.task(), a.data()).terminated;
+      if (!fell) turn.push_back(so3::geodesic(spawn, env.world().object_rotation()));
+    }
+    return turn;
+  };
+  const std::vector<double> upright = turn_on_landing(ResetRotation::kIdentity);
+  const std::vector<double> anywhere = turn_on_landing(ResetRotation::kIsaacLab);
+  ASSERT_EQ(upright.size(), 24u);
+  ASSERT_GE(anywhere.size(), 12u);
+  const double upright_max = *std::max_element(upright.begin(), upright.end());
+  const double upright_mean = stats::mean(upright), anywhere_mean = stats::mean(anywhere);
+  std::printf("turn on landing (rad): upright mean %.3f max %.3f; spawned anywhere mean %.3f "
+              "max %.3f (%zu of 24 stayed on the hand)\n", upright_mean, upright_max,
+              anywhere_mean, *std::max_element(anywhere.begin(), anywhere.end()),
+              anywhere.size());
+  EXPECT_LT(upright_max, 0.2);  // it settles into the palm's slope, the same way every time
+  EXPECT_GT(anywhere_mean, 2 * upright_mean);
+  EXPECT_GT(*std::max_element(anywhere.begin(), anywhere.end()), 0.6);
+}
+
 // The curriculum moves one stage on exactly when an evaluation reaches the stage's threshold,
 // never past the task's own goals, and its state survives a checkpoint round trip.
 TEST(GoalCurriculum, AdvancesExactlyAtTheThresholdAndRestoresItsStage) {
@@ -218,11 +262,14 @@ TEST(GoalCurriculum, AdvancesExactlyAtTheThresholdAndRestoresItsStage) {
   cfg.stages = {a, b};
   TaskConfig task = resting_config();
   task.goal_sampling = GoalSampling::kIsaacLab;
+  task.object_reset_rotation = ResetRotation::kIsaacLab;
   GoalCurriculum cur(cfg, task);
   ASSERT_TRUE(cur.enabled());
   EXPECT_EQ(cur.final_stage(), 2);
   EXPECT_EQ(cur.goals().sampling, GoalSampling::kRelative);
   EXPECT_EQ(cur.goals().axis, GoalAxis::kZ);
+  EXPECT_EQ(cur.goals().reset, ResetRotation::kIdentity);  // a stage's default
+  EXPECT_EQ(cur.goals_of(2).reset, ResetRotation::kIsaacLab);  // the task's
   EXPECT_FALSE(cur.observe(0.79));
   EXPECT_FALSE(cur.observe(std::nan("")));
   EXPECT_EQ(cur.stage(), 0);
@@ -271,8 +318,10 @@ TEST(GoalCurriculum, ThePoolDrawsItsNextGoalsFromTheNewStage) {
   for (int i = 0; i < 3; ++i) EXPECT_LT(so3::geodesic(pool.env(i).goal(), object_q(i)), 1e-6);
   GoalDistribution any;
   any.sampling = GoalSampling::kUniform;
+  any.reset = ResetRotation::kUniform;
   pool.set_goals(any);
   EXPECT_EQ(pool.config().task.goal_sampling, GoalSampling::kUniform);
+  EXPECT_EQ(pool.task().config().object_reset_rotation, ResetRotation::kUniform);
   EXPECT_EQ(pool.task().config().goal_sampling, GoalSampling::kUniform);
   pool.reset();
   double far = 0;
