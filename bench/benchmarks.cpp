@@ -48,10 +48,12 @@ const std::vector<Benchmark>& all() {
        "  steps/s, us per policy step in collision / solver / observation / other.",
        bench_sim},
       {"train",
-       "reorient bench train [--threads 1,2:1,2] [--iterations 8] [--warmup 2] [--envs 128]\n"
+       "reorient bench train [--threads 1,2:1,2] [--ranks 1] [--iterations 8] [--warmup 2]\n"
+       "                     [--envs 128]\n"
        "  env steps/s of the small teacher's whole PPO loop (collection + update) per thread\n"
        "  layout E:T (E env-pool threads, T torch threads; \"2\" = 2:2), with the time split\n"
-       "  into collection and update, against the first layout in the same run.",
+       "  into collection and update, against the first layout in the same run; --ranks 1,2\n"
+       "  also runs each layout as R data-parallel processes (c10d Gloo, --envs envs each).",
        bench_train},
   };
   return list;

@@ -9,6 +9,8 @@ APT_PACKAGES=(
   build-essential g++ cmake make pkg-config git
   # numerics and learning
   libtorch-dev libopenblas0-pthread libeigen3-dev
+  # data-parallel training: the headers of Gloo, which libtorch's c10d ProcessGroupGloo includes
+  libgloo-dev
   # physics, point clouds, images
   libbullet-dev libpcl-dev libopencv-dev
   # headless rendering (Mesa EGL surfaceless on CPU machines)

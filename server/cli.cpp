@@ -13,10 +13,12 @@
 #include "engine/core/fs.h"
 #include "engine/jobs/registry.h"
 #include "engine/jobs/run_dir.h"
+#include "engine/learn/collective.h"
 #include "server/cli_args.h"
 #include "server/client_commands.h"
 #include "server/http_server.h"
 #include "server/job_runner.h"
+#include "server/rank_launcher.h"
 #include "server/version.h"
 
 namespace reorient::cli {
@@ -77,6 +79,7 @@ re-attaches to them (or marks them interrupted, resumable with POST /api/jobs/ID
 
 const char* kRunHelp =
     R"(usage: reorient run SPEC.json [--set config.path=value]... [--out DIR] [--resume CKPT]
+                    [--nproc N]
        reorient run --job ID --data DIR
 
 Validates the spec ({"kind": ..., "config": {...}}), applies the overrides, runs the job in the
@@ -89,6 +92,9 @@ foreground and writes the run directory:
              else taken as a string); repeatable
   --out      run directory (default runs/<kind>-<YYYYmmdd-HHMMSS>)
   --resume   continue from a checkpoint written by an earlier run of the same job
+  --nproc    data-parallel policy.train over N local ranks (c10d Gloo); rank k > 0 writes
+             DIR/rank<k>/. Under torchrun's variables (RANK, WORLD_SIZE, MASTER_ADDR,
+             MASTER_PORT) or srun's (SLURM_PROCID, SLURM_NTASKS) the process joins as one rank
   --job, --data  run job ID of the server's store in DIR (what the server starts for each job;
                  the run directory is DIR/runs/ID)
 exit status: 0 success, 2 invalid spec (the message names the field path), 1 failed run.
@@ -114,11 +120,11 @@ std::string default_out(const std::string& kind) {
 }
 
 int cmd_run(int argc, char** argv) {
-  Args args(argc, argv, 2, {"set", "out", "resume", "job", "data"}, {});
+  Args args(argc, argv, 2, {"set", "out", "resume", "job", "data", "nproc"}, {});
   if (args.has("help")) return std::fputs(kRunHelp, stdout), 0;
   if (args.has("job") || args.has("data")) {
     if (!args.has("job") || !args.has("data") || !args.positionals().empty() || args.has("set") ||
-        args.has("out") || args.has("resume"))
+        args.has("out") || args.has("resume") || args.has("nproc"))
       throw UsageError("--job ID --data DIR go together and take no spec or other options");
     const std::string id = args.get("job");
     if (id.empty() || id.size() > 15 || id.find_first_not_of("0123456789") != std::string::npos)
@@ -151,8 +157,25 @@ int cmd_run(int argc, char** argv) {
     std::fprintf(stderr, "reorient: the spec's \"limits\" apply to server jobs; `reorient run` "
                          "does not enforce them\n");
 
+  // Data parallel: as the launcher of N ranks, or as one rank of a launched run.
+  const learn::RankInfo rank_info = learn::RankInfo::from_environment();
+  const int nproc = args.get_int("nproc", 1, 1, 256);
+  if ((nproc > 1 || rank_info.distributed()) && spec.kind != "policy.train")
+    throw UsageError("--nproc / a distributed launch: " + spec.kind +
+                     " does not train data-parallel (policy.train does)");
+  if (nproc > 1 && rank_info.distributed())
+    throw UsageError("--nproc inside a launched rank (RANK/WORLD_SIZE are set): launch once");
+  if (nproc > 1) {
+    const std::string out = args.get("out", default_out(spec.kind));
+    std::vector<std::string> child{"run", spec_path};
+    for (const auto& s : args.all("set")) child.insert(child.end(), {"--set", s});
+    if (args.has("resume")) child.insert(child.end(), {"--resume", args.get("resume")});
+    child.insert(child.end(), {"--out", out});
+    return launch_ranks(nproc, child, out);
+  }
+
   RunDirContext::Options opts;
-  opts.progress_bar = ::isatty(STDERR_FILENO);
+  opts.progress_bar = ::isatty(STDERR_FILENO) && rank_info.rank == 0;
   if (args.has("resume")) {
     opts.resume_from = args.get("resume");
     if (!std::filesystem::exists(*opts.resume_from)) {
@@ -161,7 +184,11 @@ int cmd_run(int argc, char** argv) {
       return 2;
     }
   }
-  const std::string out = args.get("out", default_out(spec.kind));
+  const std::string out = rank_out(args.get("out", default_out(spec.kind)), rank_info.rank);
+  if (rank_info.distributed()) {
+    std::fprintf(stderr, "reorient: %s joining\n", rank_info.describe().c_str());
+    learn::set_process_collective(learn::Collective::connect(rank_info));
+  }
   RunDirContext ctx(out, spec, opts);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);

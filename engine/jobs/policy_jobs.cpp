@@ -84,7 +84,18 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
   if (cfg.method == PolicyMethod::kOurs)
     encoder = load_frozen_encoder(cfg.encoder.checkpoint, "config.encoder.checkpoint",
                                   cfg.env.task.object, &vision, "config.vision", ctx);
-  PolicyEnv train_env = make_policy_env(cfg.method, cfg.env, vision, encoder,
+  // Data parallel when launched as one of several ranks (`reorient run --nproc N`, torchrun's or
+  // Slurm's variables): each rank steps its own envs, seeded apart; rank 0 evaluates, keeps the
+  // best checkpoint and decides the curriculum stage, which every rank then takes.
+  const std::shared_ptr<learn::Collective> collective = learn::process_collective();
+  const int rank = collective ? collective->rank() : 0;
+  const bool root = rank == 0;
+  EnvPoolConfig rank_env = cfg.env;
+  rank_env.seed += 7919 * rank;
+  if (collective && collective->world() > 1)
+    ctx.log("data parallel: " + collective->info().describe() + ", envs seeded " +
+            std::to_string(rank_env.seed));
+  PolicyEnv train_env = make_policy_env(cfg.method, rank_env, vision, encoder,
                                         cfg.encoder.checkpoint, "config.env");
   learn::VecEnv& env = train_env.env();
   // The goal curriculum: the pool draws from the current stage's goals (before the runner's
@@ -92,6 +103,7 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
   GoalCurriculum curriculum(cfg.curriculum, cfg.env.task);
   train_env.pool().set_goals(curriculum.goals());
   learn::PpoRunner runner(env, *train_env.input, cfg.ppo, "config.ppo");
+  runner.distribute(collective);
   if (curriculum.enabled())
     runner.keep_state([&] { return json{{"curriculum", curriculum.state()}}; },
                       [&](const json& state) {
@@ -131,7 +143,18 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
                              env_cfg.task.episode_length + 1, {}, sample));
     return t;
   };
+  // Ranks other than 0 wait for rank 0's verdict on the stage.
+  auto follow_root_stage = [&] {
+    torch::Tensor s = torch::full({1}, static_cast<double>(curriculum.stage()), torch::kFloat64);
+    collective->broadcast(s, 0);
+    const int root_stage = static_cast<int>(s.item<double>());
+    if (root_stage == curriculum.stage()) return;
+    while (curriculum.stage() < root_stage) curriculum.observe(1.0);
+    train_env.pool().set_goals(curriculum.goals());
+    ctx.log("curriculum: rank 0 moved on; now stage " + std::to_string(curriculum.stage()));
+  };
   auto evaluate = [&](int iteration) {
+    if (!root) return follow_root_stage();
     const Stopwatch sw;
     const int stage = curriculum.stage();
     const eval::EpisodeTally t = protocol(stage, cfg.eval.actions);
@@ -157,6 +180,7 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
               "); now stage " + std::to_string(curriculum.stage()) + ", goals " +
               curriculum.goals().to_json().dump());
     }
+    if (collective && collective->world() > 1) follow_root_stage();
   };
   double steps_per_s = 0;
   int n = 0;
@@ -190,10 +214,22 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
     summary["encoder_fingerprint"] = learn::encoder_fingerprint(encoder);
   }
   if (!best.best().is_null()) summary["best"] = best.best();
+  if (collective && collective->world() > 1) {
+    summary["rank"] = rank;
+    summary["world_size"] = collective->world();
+    // [sum, sum of |.|] of the parameters: the same on every rank when the ranks agree.
+    double sum = 0, abs_sum = 0;
+    for (const auto& p : runner.model()->parameters()) {
+      const auto d = p.detach().to(torch::kFloat64);
+      sum += d.sum().item<double>();
+      abs_sum += d.abs().sum().item<double>();
+    }
+    summary["parameter_sums"] = {sum, abs_sum};
+  }
   if (curriculum.enabled()) {
     summary["curriculum"] = curriculum.state();
     // The final evaluation: the last policy on the task's own goals, whatever stage was reached.
-    if (done) {
+    if (done && root) {
       const eval::EpisodeTally t = protocol(curriculum.final_stage(), cfg.eval.actions);
       json f = t.protocol_json();
       f["actions"] = enum_name(cfg.eval.actions);

@@ -9,6 +9,8 @@
 #include <limits>
 
 #include "engine/core/error.h"
+#include "engine/core/timer.h"
+#include "engine/learn/collective.h"
 #include "engine/learn/schedule.h"
 
 namespace reorient::learn {
@@ -73,6 +75,7 @@ UpdateStats Ppo::update(const RolloutStorage& storage, torch::Generator gen) {
   const auto indices = storage.mini_batch_indices(cfg_.num_mini_batches, gen);
   const auto actor_params = model_->actor_parameters();
   const auto critic_params = model_->critic_parameters();
+  const bool distributed = collective_ && collective_->world() > 1;
   int n = 0;
   for (int epoch = 0; epoch < cfg_.num_learning_epochs; ++epoch) {
     for (const auto& idx : indices) {
@@ -101,7 +104,7 @@ UpdateStats Ppo::update(const RolloutStorage& storage, torch::Generator gen) {
         surr_v = surr.item<double>();
         entropy_v = entropy.item<double>();
         loss.backward();
-        torch::nn::utils::clip_grad_norm_(actor_params, cfg_.max_grad_norm);
+        if (!distributed) torch::nn::utils::clip_grad_norm_(actor_params, cfg_.max_grad_norm);
       };
       auto critic_half = [&] {
         const auto values = model_->value(mb.critic_obs);
@@ -109,12 +112,28 @@ UpdateStats Ppo::update(const RolloutStorage& storage, torch::Generator gen) {
                                       cfg_.use_clipped_value_loss);
         vloss_v = vloss.item<double>();
         (cfg_.value_loss_coef * vloss).backward();
-        torch::nn::utils::clip_grad_norm_(critic_params, cfg_.max_grad_norm);
+        if (!distributed) torch::nn::utils::clip_grad_norm_(critic_params, cfg_.max_grad_norm);
       };
       at::parallel_for(0, 2, 1, [&](std::int64_t b, std::int64_t e) {
         const at::ThreadLocalStateGuard same_state(caller);
         for (std::int64_t half = b; half < e; ++half) half == 0 ? actor_half() : critic_half();
       });
+      if (distributed) {
+        // Data parallel: every rank steps on the mean of the ranks' gradients (each rank's
+        // mini-batch is one shard of the union's), clipped after averaging as one rank's would
+        // be, and adapts its rate from the mean KL; the reported losses are means too.
+        const Stopwatch reduce;
+        std::vector<torch::Tensor> grads;
+        for (const auto& p : model_->parameters()) grads.push_back(p.grad());
+        collective_->average(grads);
+        torch::Tensor figures = torch::tensor({kl, surr_v, vloss_v, entropy_v}, torch::kFloat64);
+        collective_->average({figures});
+        kl = figures[0].item<double>(), surr_v = figures[1].item<double>();
+        vloss_v = figures[2].item<double>(), entropy_v = figures[3].item<double>();
+        s.allreduce_s += reduce.seconds();
+        torch::nn::utils::clip_grad_norm_(actor_params, cfg_.max_grad_norm);
+        torch::nn::utils::clip_grad_norm_(critic_params, cfg_.max_grad_norm);
+      }
       if (n == 0) s.kl_start = kl;
       if (cfg_.schedule == LrSchedule::kAdaptive)
         set_learning_rate(adapt_learning_rate(lr_, kl, cfg_));

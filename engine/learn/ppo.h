@@ -8,11 +8,16 @@
 
 #include <torch/torch.h>
 
+#include <memory>
+#include <utility>
+
 #include "engine/learn/ppo_config.h"
 #include "engine/learn/ppo_modules.h"
 #include "engine/learn/ppo_storage.h"
 
 namespace reorient::learn {
+
+class Collective;  // engine/learn/collective.h
 
 /// Clipped surrogate: mean over rows of max(-A * r, -A * clip(r, 1 - clip, 1 + clip)),
 /// r = exp(log_prob - old_log_prob). All (M); returns a scalar.
@@ -45,6 +50,7 @@ struct UpdateStats {
   double learning_rate = 0;
   double action_std = 0;    ///< mean std over action dims after the update
   bool finite = true;       ///< false: a loss was NaN/inf; the update stopped before stepping
+  double allreduce_s = 0;   ///< data parallel: seconds spent averaging over the ranks
 };
 
 class Ppo {
@@ -58,6 +64,10 @@ class Ppo {
   /// loss without stepping and reports finite = false.
   UpdateStats update(const RolloutStorage& storage, torch::Generator gen);
 
+  /// Data parallel over `c`'s ranks (engine/learn/collective.h): gradients, KL and reported
+  /// losses are averaged over the ranks before clipping and stepping. Null or one rank: local.
+  void set_collective(std::shared_ptr<Collective> c) { collective_ = std::move(c); }
+
   double learning_rate() const { return lr_; }
   void set_learning_rate(double lr);
   torch::optim::Adam& optimizer() { return *optimizer_; }
@@ -68,6 +78,7 @@ class Ppo {
   PpoAlgoConfig cfg_;
   double lr_;
   std::unique_ptr<torch::optim::Adam> optimizer_;
+  std::shared_ptr<Collective> collective_;
 };
 
 }  // namespace reorient::learn

@@ -1,5 +1,7 @@
 #include "engine/learn/ppo_modules.h"
 
+#include "engine/learn/collective.h"
+
 #include <cmath>
 
 #include "engine/core/error.h"
@@ -43,8 +45,13 @@ void EmpiricalNormalizationImpl::update(const torch::Tensor& x) {
   const auto xd = x.to(torch::kFloat64);
   const double b = static_cast<double>(x.size(0));
   if (b == 0) return;
-  const auto mean_b = xd.mean(0);
-  const auto var_b = xd.var(0, /*unbiased=*/false);
+  merge(b, xd.mean(0), xd.var(0, /*unbiased=*/false));
+}
+
+void EmpiricalNormalizationImpl::merge(double b, const torch::Tensor& mean_b,
+                                       const torch::Tensor& var_b) {
+  torch::NoGradGuard no_grad;
+  if (b <= 0) return;
   const double count = count_.item<double>() + b;
   const double rate = b / count;
   const auto delta = mean_b - mean_;
@@ -100,10 +107,30 @@ torch::Tensor ActorCriticImpl::act_inference(const torch::Tensor& actor_obs) {
 }
 
 void ActorCriticImpl::update_normalizers(const torch::Tensor& actor_obs,
-                                         const torch::Tensor& critic_obs) {
+                                         const torch::Tensor& critic_obs,
+                                         Collective* collective) {
   if (!cfg_.obs_normalization) return;
-  actor_norm_->update(actor_obs);
-  critic_norm_->update(critic_obs);
+  if (!collective || collective->world() == 1) {
+    actor_norm_->update(actor_obs);
+    critic_norm_->update(critic_obs);
+    return;
+  }
+  // Every rank merges the union of the ranks' batches: one all-reduce of [rows, sum, sum of
+  // squares] of both inputs, in float64.
+  torch::NoGradGuard no_grad;
+  const auto a = actor_obs.to(torch::kFloat64), c = critic_obs.to(torch::kFloat64);
+  torch::Tensor m = torch::cat({torch::full({1}, static_cast<double>(a.size(0)), torch::kFloat64),
+                                a.sum(0), a.pow(2).sum(0), c.sum(0), c.pow(2).sum(0)});
+  collective->all_reduce_sum(m);
+  const double n = m[0].item<double>();
+  const std::int64_t da = a.size(1), dc = c.size(1);
+  auto merge = [&](EmpiricalNormalization& norm, std::int64_t at, std::int64_t d) {
+    const auto mean = m.narrow(0, at, d) / n;
+    const auto var = (m.narrow(0, at + d, d) / n - mean.pow(2)).clamp_min(0.0);
+    norm->merge(n, mean, var);
+  };
+  merge(actor_norm_, 1, da);
+  merge(critic_norm_, 1 + 2 * da, dc);
 }
 
 std::vector<torch::Tensor> ActorCriticImpl::actor_parameters() const {

@@ -16,6 +16,8 @@
 
 namespace reorient::learn {
 
+class Collective;  // engine/learn/collective.h
+
 /// Linear layers with `activation` between them; no activation after the last.
 class MlpImpl : public torch::nn::Module {
  public:
@@ -38,6 +40,9 @@ class EmpiricalNormalizationImpl : public torch::nn::Module {
   explicit EmpiricalNormalizationImpl(int dim, double eps = 1e-2);
   torch::Tensor forward(const torch::Tensor& x);  ///< (B, dim) -> (B, dim)
   void update(const torch::Tensor& x);             ///< (B, dim), merges its statistics
+  /// Merges a batch given by its moments: `count` rows of mean `mean_b` and biased variance
+  /// `var_b` (both (dim) float64); what update() does with a batch's own moments.
+  void merge(double count, const torch::Tensor& mean_b, const torch::Tensor& var_b);
   torch::Tensor mean() const { return mean_; }     ///< (dim) float64
   torch::Tensor var() const { return var_; }       ///< (dim) float64
   double count() const { return count_.item<double>(); }
@@ -62,7 +67,9 @@ class ActorCriticImpl : public torch::nn::Module {
   torch::Tensor value(const torch::Tensor& critic_obs);
   /// The deterministic action (the mean), (B, A), without gradient.
   torch::Tensor act_inference(const torch::Tensor& actor_obs);
-  void update_normalizers(const torch::Tensor& actor_obs, const torch::Tensor& critic_obs);
+  /// With a collective of several ranks, every rank merges the moments of all ranks' batches.
+  void update_normalizers(const torch::Tensor& actor_obs, const torch::Tensor& critic_obs,
+                          Collective* collective = nullptr);
 
   /// The std (A) currently used (after the floor / exp).
   torch::Tensor action_std() const;

@@ -62,7 +62,30 @@ void PpoRunner::observe(const VecStep& step) {
   actor_obs_ = input_.features(step);
   critic_obs_ = step.critic_obs.detach().to(torch::kFloat32);
   // Statistics over every observation received, the whole env batch at once (RSL-RL).
-  model_->update_normalizers(actor_obs_, critic_obs_);
+  model_->update_normalizers(actor_obs_, critic_obs_, collective_.get());
+}
+
+namespace {
+/// Rank r > 0's action-noise generator: apart from rank 0's (which is the single-rank run's) and
+/// from the other ranks', and moved on at every resume so a resumed rank does not repeat itself.
+torch::Generator rank_generator(std::uint64_t seed, int rank, int iteration) {
+  return at::make_generator<at::CPUGeneratorImpl>((seed ^ 0x9e3779b97f4a7c15ULL) +
+                                                  0x632be59bd9b4e019ULL * rank +
+                                                  0x85ebca6bULL * iteration);
+}
+}  // namespace
+
+void PpoRunner::distribute(std::shared_ptr<Collective> c) {
+  collective_ = std::move(c);
+  ppo_->set_collective(collective_);
+  if (!collective_ || collective_->world() == 1) return;
+  std::vector<torch::Tensor> f32, f64;
+  for (const auto& p : model_->parameters()) f32.push_back(p);
+  for (const auto& b : model_->buffers()) (b.scalar_type() == torch::kFloat64 ? f64 : f32).push_back(b);
+  collective_->broadcast_from_root(f32);
+  collective_->broadcast_from_root(f64);
+  if (!collective_->is_root())
+    gen_ = rank_generator(cfg_.runner.seed, collective_->rank(), iteration_);
 }
 
 IterationStats PpoRunner::iterate() {
@@ -103,7 +126,7 @@ IterationStats PpoRunner::iterate() {
     last_values = model_->value(critic_obs_);
   }
   storage_->compute_returns(last_values, gamma, cfg_.algorithm.lam,
-                            !cfg_.algorithm.normalize_advantage_per_mini_batch);
+                            !cfg_.algorithm.normalize_advantage_per_mini_batch, collective_.get());
   st.collection_s = collection.seconds();
 
   Stopwatch learning;
@@ -121,7 +144,8 @@ IterationStats PpoRunner::iterate() {
   }
   st.mean_reward = reward_sum / cfg_.runner.num_steps_per_env;
   st.episode = episode_means(window_);
-  const double steps = static_cast<double>(spec_.num_envs) * cfg_.runner.num_steps_per_env;
+  const double steps = static_cast<double>(spec_.num_envs) * cfg_.runner.num_steps_per_env *
+                       (collective_ ? collective_->world() : 1);
   st.env_steps_per_s = steps / std::max(1e-9, st.collection_s + st.learn_s);
   return st;
 }
@@ -135,11 +159,11 @@ bool PpoRunner::train(RunContext& ctx, const std::string& checkpoint_name,
             (exact ? " (env state restored)" : " (env reset: this env cannot save its state)"));
   }
   const int total = cfg_.runner.iterations;
+  const bool root = !collective_ || collective_->is_root();
   int last_saved = -1;
   while (iteration_ < total) {
-    if (ctx.should_stop()) {
-      save(ckpt);
-      ctx.artifact(checkpoint_name);
+    if (collective_ ? collective_->any(ctx.should_stop()) : ctx.should_stop()) {
+      if (root) save(ckpt), ctx.artifact(checkpoint_name);
       ctx.log("stopped at iteration " + std::to_string(iteration_) + "; checkpoint written");
       return false;
     }
@@ -154,7 +178,7 @@ bool PpoRunner::train(RunContext& ctx, const std::string& checkpoint_name,
                                       : std::string("no checkpoint was written yet")));
     }
     const std::int64_t it = st.iteration;
-    if (it % cfg_.runner.log_interval == 0 || it == total) {
+    if (root && (it % cfg_.runner.log_interval == 0 || it == total)) {
       const auto& u = st.update;
       ctx.metric(it, "mean_reward", st.mean_reward);
       ctx.metric(it, "kl", u.kl);
@@ -167,6 +191,7 @@ bool PpoRunner::train(RunContext& ctx, const std::string& checkpoint_name,
       ctx.metric(it, "env_steps_per_s", st.env_steps_per_s);
       ctx.metric(it, "collection_s", st.collection_s);
       ctx.metric(it, "learn_s", st.learn_s);
+      if (collective_ && collective_->world() > 1) ctx.metric(it, "allreduce_s", u.allreduce_s);
       for (const auto& [name, value] : st.episode) ctx.metric(it, name, value);
     }
     char msg[160];
@@ -174,7 +199,7 @@ bool PpoRunner::train(RunContext& ctx, const std::string& checkpoint_name,
                   total, st.mean_reward, st.update.kl, st.update.learning_rate);
     ctx.progress(static_cast<double>(iteration_) / total, msg);
     if (on_iteration) on_iteration(st);
-    if (iteration_ % cfg_.runner.save_interval == 0 || iteration_ == total) {
+    if (root && (iteration_ % cfg_.runner.save_interval == 0 || iteration_ == total)) {
       save(ckpt);
       ctx.artifact(checkpoint_name);
       last_saved = iteration_;
@@ -231,8 +256,10 @@ bool PpoRunner::load(const std::filesystem::path& path) {
   for (const auto& e : meta.value("episode_window", json::array()))
     window_.push_back(episode_from_json(e, path.string() + ": episode_window"));
   if (load_job_state_) load_job_state_(meta.value("job_state", json()));
+  const bool other_rank = collective_ && !collective_->is_root();
+  if (other_rank) gen_ = rank_generator(cfg_.runner.seed, collective_->rank(), iteration_);
   auto* resumable = dynamic_cast<ResumableEnv*>(&env_);
-  if (resumable && meta.contains("env_state") &&
+  if (!other_rank && resumable && meta.contains("env_state") &&
       meta.value("num_envs", -1) == spec_.num_envs) {
     resumable->load_state(meta["env_state"]);
     actor_obs_ = buffers["actor_obs"].clone();

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "engine/core/run_context.h"
+#include "engine/learn/collective.h"
 #include "engine/learn/ppo.h"
 #include "engine/learn/ppo_actor_input.h"
 #include "engine/learn/vec_env.h"
@@ -72,6 +73,14 @@ class PpoRunner {
   /// Restores what save() wrote. Returns true when the env state was restored too (exact resume).
   bool load(const std::filesystem::path& path);
 
+  /// Data parallel over `c`'s ranks (engine/learn/collective.h), each with its own `env` (seeded
+  /// apart by the caller): every rank takes rank 0's parameters and normalisers, draws its own
+  /// action noise, merges all ranks' observation moments and advantage statistics, steps on the
+  /// mean gradient; only rank 0 writes checkpoints and metrics (env_steps_per_s counts all
+  /// ranks' steps); a stop requested on any rank stops all at the same iteration. A resumed
+  /// rank other than 0 takes the checkpoint's model but starts new episodes. Call before train().
+  void distribute(std::shared_ptr<Collective> c);
+
   /// State of the caller that lives in the checkpoint (a goal curriculum's stage): save() stores
   /// what `save` returns under "job_state"; load() hands it to `load` (null when the checkpoint
   /// has none), before the env is reset or restored.
@@ -96,6 +105,7 @@ class PpoRunner {
   torch::Tensor actor_obs_, critic_obs_;  ///< current (E, Da), (E, Dc)
   std::deque<FinishedEpisode> window_;    ///< last 100 finished episodes
   int iteration_ = 0;
+  std::shared_ptr<Collective> collective_;
   std::function<json()> save_job_state_;
   std::function<void(const json&)> load_job_state_;
 };

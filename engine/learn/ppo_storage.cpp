@@ -1,6 +1,10 @@
 #include "engine/learn/ppo_storage.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "engine/core/error.h"
+#include "engine/learn/collective.h"
 
 namespace reorient::learn {
 
@@ -43,7 +47,7 @@ void RolloutStorage::add(const Transition& t) {
 }
 
 void RolloutStorage::compute_returns(const torch::Tensor& last_values, double gamma, double lam,
-                                     bool normalize_advantages) {
+                                     bool normalize_advantages, Collective* collective) {
   REORIENT_CHECK(step_ == num_steps_, "compute_returns on an incomplete rollout");
   torch::NoGradGuard no_grad;
   auto adv = torch::zeros({num_envs_});
@@ -56,8 +60,19 @@ void RolloutStorage::compute_returns(const torch::Tensor& last_values, double ga
     advantages_[t].copy_(adv);
   }
   returns_.copy_(advantages_ + values_);
-  if (normalize_advantages)
+  if (!normalize_advantages) return;
+  if (!collective || collective->world() == 1) {
     advantages_.copy_((advantages_ - advantages_.mean()) / (advantages_.std() + 1e-8));
+    return;
+  }
+  // The union's mean and (unbiased) std over all ranks' advantages.
+  const auto a = advantages_.to(torch::kFloat64);
+  torch::Tensor m = torch::stack({torch::full({}, static_cast<double>(a.numel()), torch::kFloat64),
+                                  a.sum(), a.pow(2).sum()});
+  collective->all_reduce_sum(m);
+  const double n = m[0].item<double>(), mean = m[1].item<double>() / n;
+  const double var = std::max(0.0, (m[2].item<double>() - n * mean * mean) / std::max(1.0, n - 1));
+  advantages_.copy_((advantages_ - mean) / (std::sqrt(var) + 1e-8));
 }
 
 std::vector<torch::Tensor> RolloutStorage::mini_batch_indices(int num_mini_batches,

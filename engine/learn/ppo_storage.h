@@ -16,6 +16,8 @@
 
 namespace reorient::learn {
 
+class Collective;  // engine/learn/collective.h
+
 /// One collected step of every env.
 struct Transition {
   torch::Tensor actor_obs;   ///< (E, Da) the observation the action was taken from
@@ -55,9 +57,10 @@ class RolloutStorage {
   ///   A[t]  = delta + gamma * lam * nonterminal * A[t+1];   R[t] = A[t] + values[t]
   /// Time-outs enter through the rewards (r += gamma * V(s) on truncation, done by the caller)
   /// and stop the recursion like terminations. With `normalize_advantages`, A is normalised
-  /// over the whole rollout: (A - mean) / (std + 1e-8).
+  /// over the whole rollout: (A - mean) / (std + 1e-8); with a collective of several ranks,
+  /// over the union of the ranks' rollouts.
   void compute_returns(const torch::Tensor& last_values, double gamma, double lam,
-                       bool normalize_advantages);
+                       bool normalize_advantages, Collective* collective = nullptr);
   /// Row indices of num_mini_batches mini-batches of (T*E) / num_mini_batches rows each, from
   /// one random permutation drawn from `gen`. PPO draws it once per update and reuses it for every
   /// epoch, as RSL-RL does. Rows left over by the integer division are dropped.

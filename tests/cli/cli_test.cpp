@@ -114,6 +114,103 @@ TEST(Cli, RunTrainsTheOursPolicy) {
   fs::remove_all(d);
 }
 
+// `run --nproc 2`: two ranks of one data-parallel policy.train (engine/learn/collective.h).
+// They end with the same parameters; rank 0 alone writes checkpoints and the curriculum's
+// evaluations, rank 1 its own folder. Kinds that do not train data-parallel are refused.
+TEST(Cli, RunNprocTrainsOnePolicyOverTwoRanks) {
+  const fs::path d = temp_dir("nproc");
+  write_file_atomic(d / "spec.json",
+                    R"({"kind":"policy.train","config":{"env":{"num_envs":4,)"
+                    R"("task":{"episode_length":10}},"eval":{"every":1,"trials":2},)"
+                    R"("curriculum":{"stages":[{"goal_sampling":"relative","goal_angle":[0,0],)"
+                    R"("advance_at":0.5}]},)"
+                    R"("ppo":{"policy":{"actor_hidden":[16],"critic_hidden":[16]},)"
+                    R"("runner":{"iterations":3,"num_steps_per_env":4}}}})");
+  Result r = run("run " + (d / "spec.json").string() + " --nproc 2 --out " + (d / "out").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const json s0 = json::parse(read_file(d / "out/summary.json"));
+  const json s1 = json::parse(read_file(d / "out/rank1/summary.json"));
+  EXPECT_EQ(s0["status"], "succeeded");
+  EXPECT_EQ(s1["status"], "succeeded");
+  EXPECT_EQ(s0["world_size"], 2);
+  EXPECT_EQ(s1["rank"], 1);
+  ASSERT_TRUE(s0["parameter_sums"].is_array()) << s0.dump();
+  EXPECT_EQ(s0["parameter_sums"], s1["parameter_sums"]);
+  // Rank 0's evaluation moved the curriculum on; rank 1 followed it.
+  EXPECT_EQ(s0["curriculum"]["stage"], 1);
+  EXPECT_EQ(s1["curriculum"]["stage"], 1);
+  EXPECT_TRUE(s0.contains("final_eval"));
+  EXPECT_FALSE(s1.contains("final_eval"));
+  EXPECT_TRUE(fs::exists(d / "out/artifacts/policy.pt"));
+  EXPECT_FALSE(fs::exists(d / "out/rank1/artifacts/policy.pt"));
+  EXPECT_TRUE(fs::exists(d / "out/rank1/stderr.log"));
+
+  write_file_atomic(d / "sample.json", R"({"kind":"assets.sample","config":{}})");
+  Result other = run("run " + (d / "sample.json").string() + " --nproc 2 --out " +
+                     (d / "sample").string());
+  EXPECT_EQ(other.status, 2) << other.output;
+  EXPECT_NE(other.output.find("assets.sample does not train data-parallel"), std::string::npos)
+      << other.output;
+  fs::remove_all(d);
+}
+
+// A rank that dies takes the run down: the launcher stops the other rank and exits non-zero,
+// naming the rank, instead of leaving rank 0 waiting in its next all-reduce.
+TEST(Cli, RunNprocEndsWhenARankDies) {
+  const fs::path d = temp_dir("nproc_kill");
+  write_file_atomic(d / "spec.json",
+                    R"({"kind":"policy.train","config":{"env":{"num_envs":4},)"
+                    R"("ppo":{"policy":{"actor_hidden":[16],"critic_hidden":[16]},)"
+                    R"("runner":{"iterations":100000,"num_steps_per_env":4}}}})");
+  const std::string log = (d / "launcher.log").string();
+  const pid_t launcher = fork();
+  ASSERT_GE(launcher, 0);
+  if (launcher == 0) {
+    freopen(log.c_str(), "w", stderr);
+    execl(REORIENT_BINARY, REORIENT_BINARY, "run", (d / "spec.json").c_str(), "--nproc", "2",
+          "--out", (d / "out").c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Rank 1 is the child whose environment says RANK=1; wait until it trains.
+  pid_t rank1 = -1;
+  for (int i = 0; i < 600 && rank1 < 0; ++i) {
+    usleep(100 * 1000);
+    const std::string rank1_log = (d / "out/rank1/log.txt").string();
+    if (!fs::exists(rank1_log) || read_file(rank1_log).find("policy.train:") == std::string::npos)
+      continue;
+    for (const auto& e : fs::directory_iterator("/proc")) {
+      const std::string name = e.path().filename().string();
+      if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+      std::error_code ec;
+      const std::string stat = fs::exists(e.path() / "stat", ec) ? read_file(e.path() / "stat") : "";
+      const auto close = stat.rfind(')');
+      if (close == std::string::npos) continue;
+      int ppid = 0;
+      char state = 0;
+      if (std::sscanf(stat.c_str() + close + 1, " %c %d", &state, &ppid) != 2 || ppid != launcher)
+        continue;
+      const std::string env = read_file(e.path() / "environ");
+      if (env.find(std::string("RANK=1") + '\0') != std::string::npos &&
+          env.find("LOCAL_RANK=1") != std::string::npos)
+        rank1 = std::stoi(name);
+    }
+  }
+  ASSERT_GT(rank1, 0) << read_file(log);
+  kill(rank1, SIGKILL);
+  int st = 0;
+  pid_t done = 0;
+  for (int i = 0; i < 600 && done == 0; ++i) {
+    usleep(100 * 1000);
+    done = waitpid(launcher, &st, WNOHANG);
+  }
+  if (done == 0) kill(launcher, SIGKILL), waitpid(launcher, &st, 0);
+  ASSERT_NE(done, 0) << "the launcher did not end within 60 s of rank 1's death";
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) != 0);
+  const std::string out = read_file(log);
+  EXPECT_NE(out.find("rank 1 was killed by signal 9"), std::string::npos) << out;
+  fs::remove_all(d);
+}
+
 TEST(Cli, InvalidSpecExitsTwoNamingTheField) {
   const fs::path d = temp_dir("bad");
   write_file_atomic(d / "spec.json", R"({"kind":"assets.sample","config":{"num_points":-1}})");
