@@ -175,9 +175,15 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
     const double threshold = curriculum.advance_at();
     if (curriculum.observe(t.success_rate())) {
       train_env.pool().set_goals(curriculum.goals());
-      ctx.log("curriculum: stage " + std::to_string(stage) + " passed (" +
-              std::to_string(t.success_rate()) + " >= " + std::to_string(threshold) +
-              "); now stage " + std::to_string(curriculum.stage()) + ", goals " +
+      ctx.log("curriculum: stage " + std::to_string(stage) +
+              (curriculum.reason() == "threshold"
+                   ? " passed (" + std::to_string(t.success_rate()) + " >= " +
+                         std::to_string(threshold) + ")"
+                   : " plateaued below " + std::to_string(threshold) +
+                         " (patience: no new best in " +
+                         std::to_string(cfg.curriculum.stages[stage].patience) +
+                         " evaluations)") +
+              "; now stage " + std::to_string(curriculum.stage()) + ", goals " +
               curriculum.goals().to_json().dump());
     }
     if (collective && collective->world() > 1) follow_root_stage();

@@ -46,15 +46,25 @@ double GoalCurriculum::advance_at() const {
 }
 
 bool GoalCurriculum::observe(double success_rate) {
-  if (at_final() || !(success_rate >= advance_at())) return false;
+  reason_.clear();
+  if (at_final()) return false;
+  const int patience = config_.stages[static_cast<std::size_t>(stage_)].patience;
+  if (success_rate > stage_best_) stage_best_ = success_rate, since_best_ = 0;
+  else ++since_best_;
+  if (success_rate >= advance_at()) reason_ = "threshold";
+  else if (patience > 0 && since_best_ >= patience) reason_ = "patience";
+  else return false;
   ++stage_;
+  stage_best_ = -1;
+  since_best_ = 0;
   return true;
 }
 
 json GoalCurriculum::state() const {
   json stages = json::array();
   for (int s = 0; s <= final_stage(); ++s) stages.push_back(goals_of(s).to_json());
-  return {{"stage", stage_}, {"stages", stages}};
+  return {{"stage", stage_}, {"stage_best", stage_best_}, {"since_best", since_best_},
+          {"stages", stages}};
 }
 
 void GoalCurriculum::restore(const json& state, const std::string& source) {
@@ -71,6 +81,9 @@ void GoalCurriculum::restore(const json& state, const std::string& source) {
     throw RunError(source + ": curriculum stage " + std::to_string(s) + " out of 0.." +
                    std::to_string(final_stage()));
   stage_ = s;
+  // Written before patience existed: the stage's record starts afresh.
+  stage_best_ = state.value("stage_best", -1.0);
+  since_best_ = state.value("since_best", 0);
 }
 
 }  // namespace reorient

@@ -16,9 +16,13 @@
 // the reset, on 0.2-0.4 rad goals about the palm normal: 97 % of training episodes reached a goal
 // at iteration 650 with the identity reset, 31 % with IsaacLab's. So the easy stages reset the
 // object to the identity (the default) and the final stage uses the task's reset.
-// Rule: training's periodic deterministic evaluation runs on the current stage's goals; when the
-// fraction of trials reoriented reaches the stage's `advance_at`, the run moves one stage on
-// (one per evaluation), and the envs draw their next goals from it. The stage is saved in the
+// Rule: training's periodic evaluation runs on the current stage's goals; when the fraction of
+// trials reoriented reaches the stage's `advance_at`, or (with `patience` > 0) when that many
+// evaluations in a row at this stage have not beaten the stage's best, the run moves one stage
+// on (one per evaluation), and the envs draw their next goals from it. Why patience: a stage can
+// plateau below its threshold (the cube's first paper-task run held 55-59 % of 0.2-0.6 rad goals
+// about any axis for 600 iterations against a threshold of 70 %), and training on the next,
+// wider goals is then worth more than waiting. The stage is saved in the
 // policy checkpoint, so a resumed run continues where it was. The run's final evaluation is on
 // the final stage's goals whatever stage was reached.
 //
@@ -60,6 +64,7 @@ struct GoalStage {
   std::array<double, 2> goal_angle{0.2, 0.4};
   ResetRotation object_reset_rotation = ResetRotation::kIdentity;  ///< see the header
   double advance_at = 0.8;  ///< fraction of the evaluation's trials reoriented to move on
+  int patience = 0;         ///< evaluations without a new best at this stage that move on (0: off)
 
   template <class V>
   void visit(V& v) {
@@ -73,6 +78,10 @@ struct GoalStage {
     v("advance_at", advance_at,
       "fraction of the periodic evaluation's trials reoriented that moves training on",
       Rule().gt(0).le(1));
+    v("patience", patience,
+      "evaluations in a row without a new best at this stage that also move training on "
+      "(0: only advance_at)",
+      Rule().ge(0).le(1000));
   }
   void validate(const std::string& path) const;
 };
@@ -104,10 +113,13 @@ class GoalCurriculum {
   double advance_at() const;
 
   /// The success rate of an evaluation on the current stage's goals: moves one stage on when it
-  /// reaches advance_at() (never past the final stage). Returns whether it moved.
+  /// reaches advance_at() or the stage's patience runs out (never past the final stage).
+  /// Returns whether it moved.
   bool observe(double success_rate);
+  /// Why the last observe() moved on: "threshold" or "patience" (empty when it did not).
+  const std::string& reason() const { return reason_; }
 
-  /// {"stage", "stages": [the goal distributions]} for checkpoints.
+  /// {"stage", "stage_best", "since_best", "stages": [the goal distributions]} for checkpoints.
   json state() const;
   /// Restores state(); RunError naming `source` when its stages are not this config's.
   void restore(const json& state, const std::string& source);
@@ -116,6 +128,9 @@ class GoalCurriculum {
   GoalCurriculumConfig config_;
   GoalDistribution final_;
   int stage_ = 0;
+  double stage_best_ = -1;  ///< best success rate seen at this stage (-1: none yet)
+  int since_best_ = 0;      ///< evaluations since it
+  std::string reason_;
 };
 
 }  // namespace reorient

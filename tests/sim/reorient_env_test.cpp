@@ -212,12 +212,14 @@ TEST(ReorientEnv, UniformGoalsFollowTheHaarMeasure) {
 // falls 4 cm onto the palm and tumbles onto a face, so that orientation is not the one it ends in;
 // an upright cube lands upright (measured: 0.46 rad on average, up to 0.88, against 0.17 rad the
 // same every time). Measured with the hand held open for 1 s after reset.
-TEST(ReorientEnv, ACubeSpawnedAnywhereTumblesOnLandingAnUprightOneDoesNot) {
-  auto turn_on_landing = [](ResetRotation reset) {
+/// The geodesic turn of the object between its spawn orientation and 1 s later, hand held open,
+/// for every one of 24 envs that kept it.
+std::vector<double> turn_on_landing(ResetRotation reset, const std::string& object = "rubiks_cube") {
     EnvPoolConfig pc;
     pc.num_envs = 24;
     pc.seed = 3;
     pc.task = resting_config();
+    pc.task.object = object;
     pc.task.object_reset_rotation = reset;
     pc.task.goal_sampling = GoalSampling::kRelative;
     pc.task.goal_angle = {0.0, 0.0};  // the goal is the spawn orientation
@@ -233,7 +235,9 @@ TEST(ReorientEnv, ACubeSpawnedAnywhereTumblesOnLandingAnUprightOneDoesNot) {
       if (!fell) turn.push_back(so3::geodesic(spawn, env.world().object_rotation()));
     }
     return turn;
-  };
+}
+
+TEST(ReorientEnv, ACubeSpawnedAnywhereTumblesOnLandingAnUprightOneDoesNot) {
   const std::vector<double> upright = turn_on_landing(ResetRotation::kIdentity);
   const std::vector<double> anywhere = turn_on_landing(ResetRotation::kIsaacLab);
   ASSERT_EQ(upright.size(), 24u);
@@ -247,6 +251,21 @@ TEST(ReorientEnv, ACubeSpawnedAnywhereTumblesOnLandingAnUprightOneDoesNot) {
   EXPECT_LT(upright_max, 0.2);  // it settles into the palm's slope, the same way every time
   EXPECT_GT(anywhere_mean, 2 * upright_mean);
   EXPECT_GT(*std::max_element(anywhere.begin(), anywhere.end()), 0.6);
+}
+
+// Not every object lands as spawned upright, which the curriculum's easy stages (relative goals
+// from the spawn orientation) rely on: the can does, as the cube; a peach rolls, a pear falls
+// onto its side.
+TEST(ReorientEnv, WhichBenchmarkObjectsLandAsSpawnedUpright) {
+  auto mean_turn = [](const std::string& object) {
+    const std::vector<double> t = turn_on_landing(ResetRotation::kIdentity, object);
+    EXPECT_EQ(t.size(), 24u) << object;
+    std::printf("%s: turns %.3f rad on landing upright\n", object.c_str(), stats::mean(t));
+    return stats::mean(t);
+  };
+  EXPECT_LT(mean_turn("tuna_can"), 0.2);
+  EXPECT_GT(mean_turn("peach"), 0.5);
+  EXPECT_GT(mean_turn("pear"), 1.5);
 }
 
 // The curriculum moves one stage on exactly when an evaluation reaches the stage's threshold,
@@ -302,6 +321,35 @@ TEST(GoalCurriculum, AdvancesExactlyAtTheThresholdAndRestoresItsStage) {
   // A stage's range is validated where it is read.
   EXPECT_THROW(config::parse<GoalStage>(json{{"goal_angle", {1.0, 0.5}}}, "config.stage"),
                ConfigError);
+}
+
+// With patience, a stage that stops improving is left after that many evaluations without a
+// new best, however far below its threshold; the count survives a checkpoint round trip.
+TEST(GoalCurriculum, PatienceMovesOnFromAPlateau) {
+  GoalCurriculumConfig cfg;
+  GoalStage a;
+  a.advance_at = 0.9;
+  a.patience = 2;
+  GoalStage b;  // no patience: only its threshold
+  b.advance_at = 0.9;
+  cfg.stages = {a, b};
+  TaskConfig task = resting_config();
+  GoalCurriculum cur(cfg, task);
+  EXPECT_FALSE(cur.observe(0.5));   // best 0.5
+  EXPECT_FALSE(cur.observe(0.6));   // new best: the count restarts
+  EXPECT_FALSE(cur.observe(0.55));  // 1 without a new best
+  const json saved = cur.state();
+  EXPECT_FALSE(cur.reason().size());
+  EXPECT_TRUE(cur.observe(0.6));    // 2 (equal is not better): moves on
+  EXPECT_EQ(cur.reason(), "patience");
+  EXPECT_EQ(cur.stage(), 1);
+  for (int i = 0; i < 5; ++i) EXPECT_FALSE(cur.observe(0.1));  // stage 1 has no patience
+  EXPECT_TRUE(cur.observe(0.95));
+  EXPECT_EQ(cur.reason(), "threshold");
+  GoalCurriculum again(cfg, task);
+  again.restore(saved, "policy.pt");
+  EXPECT_TRUE(again.observe(0.58));  // the count was restored with the stage
+  EXPECT_THROW(config::parse<GoalStage>(json{{"patience", -1}}, "config.stage"), ConfigError);
 }
 
 // The pool's goals change with the curriculum: an env's next goal is drawn from the new
