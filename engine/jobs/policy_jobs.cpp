@@ -149,7 +149,7 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
     collective->broadcast(s, 0);
     const int root_stage = static_cast<int>(s.item<double>());
     if (root_stage == curriculum.stage()) return;
-    while (curriculum.stage() < root_stage) curriculum.observe(1.0);
+    while (curriculum.stage() < root_stage) curriculum.observe(1.0);  // thresholds are <= 1
     train_env.pool().set_goals(curriculum.goals());
     ctx.log("curriculum: rank 0 moved on; now stage " + std::to_string(curriculum.stage()));
   };
@@ -223,14 +223,8 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
   if (collective && collective->world() > 1) {
     summary["rank"] = rank;
     summary["world_size"] = collective->world();
-    // [sum, sum of |.|] of the parameters: the same on every rank when the ranks agree.
-    double sum = 0, abs_sum = 0;
-    for (const auto& p : runner.model()->parameters()) {
-      const auto d = p.detach().to(torch::kFloat64);
-      sum += d.sum().item<double>();
-      abs_sum += d.abs().sum().item<double>();
-    }
-    summary["parameter_sums"] = {sum, abs_sum};
+    // The same on every rank when the ranks agree.
+    summary["parameter_sums"] = learn::parameter_fingerprint(*runner.model());
   }
   if (curriculum.enabled()) {
     summary["curriculum"] = curriculum.state();

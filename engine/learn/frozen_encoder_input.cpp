@@ -19,8 +19,12 @@ FrozenEncoderActorInput::FrozenEncoderActorInput(const VecEnvSpec& spec,
 }
 
 json encoder_fingerprint(const nn::PointNet2Encoder& encoder) {
+  return parameter_fingerprint(*encoder);
+}
+
+json parameter_fingerprint(const torch::nn::Module& module) {
   double sum = 0, abs_sum = 0;
-  for (const auto& p : encoder->parameters()) {
+  for (const auto& p : module.parameters()) {
     const auto d = p.detach().to(torch::kFloat64);
     sum += d.sum().item<double>();
     abs_sum += d.abs().sum().item<double>();

@@ -39,8 +39,9 @@ struct FrozenEncoderLayout {
   int dim() const { return proprio + 2 * embedding + 6; }
 };
 
-/// A fingerprint of an encoder's weights ([sum, sum of |w|] in double over its parameters): a
-/// policy trained on one encoder's embeddings is evaluated with that encoder.
+/// A fingerprint of a module's weights: [sum, sum of |w|] in double over its parameters.
+json parameter_fingerprint(const torch::nn::Module& module);
+/// The encoder's: a policy trained on one encoder's embeddings is evaluated with that encoder.
 json encoder_fingerprint(const nn::PointNet2Encoder& encoder);
 
 class FrozenEncoderActorInput : public ActorInput {
