@@ -112,7 +112,9 @@ struct PolicyTrainJobConfig {
     v("env", env, "the vectorised reorientation environments");
     v("ppo", ppo, "PPO (defaults from `preset`)");
     v("torch_threads", torch_threads, "libtorch threads", Rule().ge(1).le(256));
-    v("eval", eval, "periodic deterministic evaluation, keeping the best checkpoint");
+    v("eval", eval,
+      "periodic evaluation (the policy mean, or samples: eval.actions), keeping the best "
+      "checkpoint");
     v("curriculum", curriculum,
       "goal curriculum: easier goals first, moving on when the periodic evaluation passes a "
       "stage's threshold; env.task's goals last");
