@@ -21,6 +21,7 @@
 #include "engine/core/fs.h"
 #include "engine/jobs/sim_vec_env.h"
 #include "engine/learn/collective.h"
+#include "engine/learn/free_port.h"
 #include "engine/learn/ppo_config.h"
 #include "engine/learn/ppo_runner.h"
 #include "engine/nn/threads.h"
@@ -80,7 +81,7 @@ Measured measure_ranks(int ranks, int envs, int env_threads, int torch_threads, 
   const auto result = std::filesystem::temp_directory_path() /
                       ("reorient_bench_train_" + std::to_string(getpid()) + ".json");
   std::filesystem::remove(result);
-  const int port = 29000 + getpid() % 20000;
+  const int port = learn::free_loopback_port();
   std::vector<pid_t> pids;
   for (int r = 0; r < ranks; ++r) {
     const pid_t pid = fork();

@@ -1,10 +1,7 @@
 #include "server/rank_launcher.h"
 
-#include <arpa/inet.h>
 #include <fcntl.h>
-#include <netinet/in.h>
 #include <signal.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -16,32 +13,13 @@
 #include <thread>
 
 #include "engine/core/error.h"
+#include "engine/learn/free_port.h"
 
 namespace reorient::cli {
 namespace {
 
 volatile sig_atomic_t g_forward = 0;
 void on_launcher_signal(int sig) { g_forward = sig; }
-
-/// A port no one listens on now (bound to 0 and released; another process may take it before
-/// rank 0 does, which rank 0 then reports).
-int free_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  if (fd < 0) throw RunError(std::string("--nproc: socket: ") + std::strerror(errno));
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = 0;
-  socklen_t len = sizeof a;
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 ||
-      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
-    const std::string why = std::strerror(errno);
-    ::close(fd);
-    throw RunError("--nproc: no free loopback port: " + why);
-  }
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
 
 std::string self_exe() {
   std::error_code ec;
@@ -58,7 +36,7 @@ std::string rank_out(const std::string& out, int rank) {
 
 int launch_ranks(int nproc, const std::vector<std::string>& args, const std::string& out) {
   const std::string exe = self_exe();
-  const int port = free_port();
+  const int port = learn::free_loopback_port();
   std::vector<pid_t> pids(static_cast<std::size_t>(nproc), -1);
   struct sigaction sa {};
   sa.sa_handler = on_launcher_signal;

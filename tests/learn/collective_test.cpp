@@ -1,10 +1,6 @@
 #include "engine/learn/collective.h"
 
-#include <arpa/inet.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cstdlib>
@@ -14,6 +10,7 @@
 #include <vector>
 
 #include "engine/core/error.h"
+#include "engine/learn/free_port.h"
 #include "engine/learn/ppo.h"
 #include "engine/learn/ppo_modules.h"
 #include "engine/learn/ppo_storage.h"
@@ -21,22 +18,10 @@
 namespace reorient::learn {
 namespace {
 
-int free_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t len = sizeof a;
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
-
 /// Runs body(rank, collective) on `world` threads, each one rank of a Gloo group on loopback
 /// (one process: the ranks share nothing but the sockets).
 void run_ranks(int world, const std::function<void(int, Collective&)>& body) {
-  const int port = free_port();
+  const int port = free_loopback_port();
   std::vector<std::thread> threads;
   std::vector<std::string> errors(static_cast<std::size_t>(world));
   for (int r = 0; r < world; ++r)
@@ -144,7 +129,7 @@ TEST(Collective, AnAbsentPeerIsAnErrorWithinTheTimeout) {
   RankInfo info;
   info.rank = 1;  // a client whose server (rank 0) never comes
   info.world = 2;
-  info.master_port = free_port();
+  info.master_port = free_loopback_port();
   info.timeout_s = 2;
   const auto t0 = std::chrono::steady_clock::now();
   try {
