@@ -12,12 +12,8 @@
 #include "engine/learn/policy_checkpoint.h"
 
 namespace reorient::learn {
-namespace {
-
-
-/// Means over the window of every figure an episode record carries, under the metric names of
-/// IterationStats::episode.
-std::vector<std::pair<std::string, double>> episode_means(const std::deque<FinishedEpisode>& w) {
+std::vector<std::pair<std::string, double>> episode_window_means(
+    const std::deque<FinishedEpisode>& w) {
   double ret = 0, length = 0, successes = 0, success = 0, cs = 0, dropped = 0, rot = 0, fault = 0;
   for (const auto& e : w) {
     ret += e.ret;
@@ -37,7 +33,6 @@ std::vector<std::pair<std::string, double>> episode_means(const std::deque<Finis
           {"success_rate", success / n},    {"successes", successes / n}};
 }
 
-}  // namespace
 
 PpoRunner::PpoRunner(VecEnv& env, ActorInput& input, const PpoConfig& cfg,
                      const std::string& config_path)
@@ -143,7 +138,7 @@ IterationStats PpoRunner::iterate() {
     st.update.action_std = model_->action_std().mean().item<double>();
   }
   st.mean_reward = reward_sum / cfg_.runner.num_steps_per_env;
-  st.episode = episode_means(window_);
+  st.episode = episode_window_means(window_);
   const double steps = static_cast<double>(spec_.num_envs) * cfg_.runner.num_steps_per_env *
                        (collective_ ? collective_->world() : 1);
   st.env_steps_per_s = steps / std::max(1e-9, st.collection_s + st.learn_s);

@@ -49,6 +49,11 @@ struct IterationStats {
   double collection_s = 0, learn_s = 0, env_steps_per_s = 0;
 };
 
+/// Means over an episode window of every figure an episode record carries, under the metric
+/// names of IterationStats::episode (empty for an empty window).
+std::vector<std::pair<std::string, double>> episode_window_means(
+    const std::deque<FinishedEpisode>& window);
+
 class PpoRunner {
  public:
   /// Builds the actor-critic (actor width input.dim(), critic width spec.critic_dim), Adam and the
