@@ -56,8 +56,37 @@ EnvPoolConfig protocol_env(EnvPoolConfig env, const std::string& object, int tri
   return env;
 }
 
+ActFn actor_critic_actions(learn::ActorCritic model, learn::ActorInput& input) {
+  return [model, &input](const learn::VecStep& step,
+                         std::optional<torch::Generator>& sample) mutable {
+    if (!sample) return model->act_inference(input.features(step));
+    torch::NoGradGuard no_grad;
+    auto [mean, std] = model->distribution(input.features(step));
+    return mean + std * torch::randn(mean.sizes(), *sample);
+  };
+}
+
+ActFn student_actions(learn::StudentPolicy student, std::array<double, 3> origin) {
+  return [student, origin](const learn::VecStep& step,
+                           std::optional<torch::Generator>& sample) mutable {
+    torch::NoGradGuard no_grad;
+    const learn::StudentCloud cloud =
+        learn::student_cloud(step.clouds, origin, student->config().goal_offset);
+    auto [mean, std] = student->distribution(step.actor_obs, cloud);
+    if (!sample) return mean;
+    return mean + std * torch::randn(mean.sizes(), *sample);
+  };
+}
+
 std::vector<FinishedEpisode> run_episodes(
     learn::ActorCritic model, learn::ActorInput& input, learn::VecEnv& env, int max_steps,
+    const std::function<void(int t, const std::vector<bool>& done)>& on_step,
+    std::optional<torch::Generator> sample) {
+  return run_episodes(actor_critic_actions(model, input), env, max_steps, on_step, sample);
+}
+
+std::vector<FinishedEpisode> run_episodes(
+    const ActFn& act, learn::VecEnv& env, int max_steps,
     const std::function<void(int t, const std::vector<bool>& done)>& on_step,
     std::optional<torch::Generator> sample) {
   const int n = env.spec().num_envs;
@@ -67,15 +96,7 @@ std::vector<FinishedEpisode> run_episodes(
   learn::VecStep step = env.reset();
   if (on_step) on_step(0, done);
   for (int t = 0; t < max_steps && remaining > 0; ++t) {
-    torch::Tensor actions;
-    if (sample) {
-      torch::NoGradGuard no_grad;
-      auto [mean, std] = model->distribution(input.features(step));
-      actions = mean + std * torch::randn(mean.sizes(), *sample);
-    } else {
-      actions = model->act_inference(input.features(step));
-    }
-    step = env.step(actions);
+    step = env.step(act(step, sample));
     const auto ended = torch::logical_or(step.terminated, step.truncated).to(torch::kBool);
     const auto ended_acc = ended.accessor<bool, 1>();
     std::size_t k = 0;

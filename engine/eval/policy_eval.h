@@ -16,6 +16,7 @@
 
 #include <torch/torch.h>
 
+#include <array>
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -26,6 +27,7 @@
 #include "engine/core/run_context.h"
 #include "engine/learn/ppo_actor_input.h"
 #include "engine/learn/ppo_modules.h"
+#include "engine/learn/student_policy.h"
 #include "engine/learn/vec_env.h"
 #include "engine/sim/env_pool.h"
 
@@ -82,6 +84,21 @@ EnvPoolConfig protocol_env(EnvPoolConfig env, const std::string& object, int tri
 /// episode ended (the env then already shows its next episode).
 std::vector<FinishedEpisode> run_episodes(
     learn::ActorCritic model, learn::ActorInput& input, learn::VecEnv& env, int max_steps,
+    const std::function<void(int t, const std::vector<bool>& done)>& on_step = {},
+    std::optional<torch::Generator> sample = std::nullopt);
+
+/// A policy's actions (E, A) at a step: its mean, or with `sample` set a draw of its Gaussian
+/// from that generator. Any method plugs into the protocol through one.
+using ActFn = std::function<torch::Tensor(const learn::VecStep& step,
+                                          std::optional<torch::Generator>& sample)>;
+/// The actions of an actor-critic reading `input` (the PPO methods).
+ActFn actor_critic_actions(learn::ActorCritic model, learn::ActorInput& input);
+/// The actions of a distilled student (engine/learn/student_policy.h) on the step's clouds,
+/// placed relative to `origin` (the rig target).
+ActFn student_actions(learn::StudentPolicy student, std::array<double, 3> origin);
+/// run_episodes for any policy.
+std::vector<FinishedEpisode> run_episodes(
+    const ActFn& act, learn::VecEnv& env, int max_steps,
     const std::function<void(int t, const std::vector<bool>& done)>& on_step = {},
     std::optional<torch::Generator> sample = std::nullopt);
 
