@@ -39,6 +39,53 @@ torch::Tensor EncoderEmbedder::embed(const torch::Tensor& clouds, const std::vec
   return nn::embed_clouds(model_, clouds, batch_size_).to(torch::kFloat32).contiguous();
 }
 
+StudentEmbedder::StudentEmbedder(learn::StudentPolicy student, int rows, json info, int batch_size)
+    : student_(std::move(student)), rows_(rows), info_(std::move(info)),
+      batch_size_(std::max(1, batch_size)) {
+  if (rows_ < 1) throw RunError("a student embedder needs its rows per cloud block (> 0)");
+}
+
+std::unique_ptr<StudentEmbedder> StudentEmbedder::from_checkpoint(const std::filesystem::path& path,
+                                                                  int batch_size) {
+  json meta;
+  learn::StudentPolicy student = learn::load_student(path, &meta);
+  const int rows = meta.value("vision", json::object()).value("num_points", 0);
+  json info = {{"type", "student"}, {"checkpoint", path.string()}, {"trained", true},
+               {"embedding_dim", student->config().descriptor_dim()}, {"num_points", rows},
+               {"teacher_checkpoint", meta.value("teacher_checkpoint", std::string())}};
+  return std::make_unique<StudentEmbedder>(std::move(student), rows, std::move(info), batch_size);
+}
+
+torch::Tensor StudentEmbedder::embed(const torch::Tensor& clouds,
+                                     const std::vector<so3::Quat>& rotations) {
+  REORIENT_CHECK(static_cast<std::int64_t>(rotations.size()) == clouds.size(0),
+                 "one rotation per cloud");
+  torch::NoGradGuard no_grad;
+  const std::int64_t B = clouds.size(0);
+  // The goal block: each cloud rotated back to the identity (R^T applied to its xyz rows).
+  torch::Tensor back = torch::empty({B, 3, 3});
+  auto a = back.accessor<float, 3>();
+  for (std::int64_t b = 0; b < B; ++b) {
+    const Eigen::Matrix3d R = rotations[b].normalized().toRotationMatrix();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) a[b][r][c] = static_cast<float>(R(r, c));  // x R = (R^T x)^T
+  }
+  const torch::Tensor xyz = clouds.narrow(2, 0, 3).to(torch::kFloat32);
+  const auto& off = student_->config().goal_offset;
+  const torch::Tensor shift =
+      torch::tensor({float(off[0]), float(off[1]), float(off[2])}).view({1, 1, 3});
+  const torch::Tensor goal =
+      torch::cat({torch::bmm(xyz, back) + shift, clouds.narrow(2, 3, 3).to(torch::kFloat32)}, 2);
+  const torch::Tensor fused = torch::cat({clouds.to(torch::kFloat32), goal}, 1);
+  const torch::Tensor mask = torch::ones({B, fused.size(1)}, torch::kUInt8);
+  std::vector<torch::Tensor> out;
+  for (std::int64_t s = 0; s < B; s += batch_size_) {
+    const std::int64_t n = std::min<std::int64_t>(batch_size_, B - s);
+    out.push_back(student_->descriptor(fused.narrow(0, s, n), mask.narrow(0, s, n)));
+  }
+  return torch::cat(out).contiguous();
+}
+
 torch::Tensor AnalyticEmbedder::embed(const torch::Tensor& clouds,
                                       const std::vector<so3::Quat>& rotations) {
   REORIENT_CHECK(static_cast<std::int64_t>(rotations.size()) == clouds.size(0),

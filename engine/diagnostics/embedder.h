@@ -27,6 +27,7 @@
 
 #include "engine/geometry/point_cloud.h"
 #include "engine/geometry/so3.h"
+#include "engine/learn/student_policy.h"
 #include "engine/nn/encoder.h"
 
 namespace reorient::diagnostics {
@@ -64,6 +65,31 @@ class EncoderEmbedder : public Embedder {
 
  private:
   nn::PointNet2Encoder model_;
+  json info_;
+  int batch_size_;
+};
+
+/// The point-cloud tower of a distilled student (engine/learn/student_policy.h), the paper's
+/// "student encoder trained with action supervision": the embedding of an object rotated by R is
+/// the 256-d (small: 64-d) pooled descriptor of the student's fused input with the rotated cloud
+/// as the current block and the same points at the identity as the goal block (at the student's
+/// goal offset), every row valid. So |z(R) - z(I)| is the student's response to a rotation R
+/// away from its goal, the delta-norm the paper's sweeps plot for it. num_points() is the
+/// student's rows per block.
+class StudentEmbedder : public Embedder {
+ public:
+  StudentEmbedder(learn::StudentPolicy student, int rows, json info, int batch_size = 64);
+  /// RunError naming the file when it is not a student checkpoint.
+  static std::unique_ptr<StudentEmbedder> from_checkpoint(const std::filesystem::path& path,
+                                                          int batch_size = 64);
+  torch::Tensor embed(const torch::Tensor& clouds, const std::vector<so3::Quat>& rotations) override;
+  int num_points() const override { return rows_; }
+  int dim() const override { return student_->config().descriptor_dim(); }
+  json describe() const override { return info_; }
+
+ private:
+  learn::StudentPolicy student_;
+  int rows_;
   json info_;
   int batch_size_;
 };

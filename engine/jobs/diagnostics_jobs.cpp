@@ -12,6 +12,7 @@
 #include "engine/diagnostics/embedder.h"
 #include "engine/diagnostics/figures.h"
 #include "engine/jobs/registry.h"
+#include "engine/learn/checkpoint.h"
 #include "engine/plot/plot.h"
 
 namespace reorient {
@@ -36,6 +37,10 @@ Session open(const DiagnosticsSource& src, RunContext& ctx) {
   } else if (src.untrained) {
     s.embedder = EncoderEmbedder::untrained(src.preset, src.torch_seed, src.batch_size);
     s.label = std::string("untrained ") + enum_name(src.preset);
+  } else if (learn::read_checkpoint_meta(src.checkpoint).value("format", std::string()) ==
+             learn::kStudentCheckpointFormat) {
+    s.embedder = StudentEmbedder::from_checkpoint(src.checkpoint, src.batch_size);
+    s.label = "student";
   } else {
     s.embedder = EncoderEmbedder::from_checkpoint(src.checkpoint, src.batch_size);
     s.label = "trained";

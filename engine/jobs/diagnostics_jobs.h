@@ -5,7 +5,8 @@
 //   diagnostics.symmetry     symmetry stress search + point-cloud renders of the top pairs
 //   diagnostics.calibration  latent distance vs geodesic angle per object
 //
-// Every kind embeds with one source: `checkpoint` (an encoder.train checkpoint), or
+// Every kind embeds with one source: `checkpoint` (an encoder.train checkpoint, or a distilled
+// student's policy checkpoint: its point-cloud tower, diagnostics::StudentEmbedder), or
 // `untrained: true` with an architecture `preset` and `torch_seed` (the paper's "untrained"
 // comparison), or `analytic: true` (z = scale·vec(R), a test embedder that ignores the points).
 // Artifacts per object: `<kind>_<object>.json` (self-describing, format in the header of
@@ -42,7 +43,9 @@ struct DiagnosticsSource {
 
   template <class V>
   void visit_source(V& v) {
-    v("checkpoint", checkpoint, "encoder checkpoint (.pt written by encoder.train)",
+    v("checkpoint", checkpoint,
+      "encoder checkpoint (.pt written by encoder.train), or a student policy checkpoint (its "
+      "point-cloud tower's descriptor)",
       Rule().path());
     v("untrained", untrained, "use an untrained encoder of `preset` instead of a checkpoint");
     v("preset", preset, "architecture preset of the untrained encoder");

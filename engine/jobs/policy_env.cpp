@@ -47,6 +47,8 @@ PolicyEnv make_policy_env(PolicyMethod method, const EnvPoolConfig& env_cfg,
   if (method == PolicyMethod::kTeacher) {
     p.sim = std::make_unique<SimVecEnv>(env_cfg, path);
     p.input = std::make_unique<learn::IdentityActorInput>(p.sim->spec(), "teacher");
+  } else if (method == PolicyMethod::kStudent) {
+    p.vision = std::make_unique<VisionVecEnv>(env_cfg, vision, path, "config.vision");
   } else {
     p.vision = std::make_unique<VisionVecEnv>(env_cfg, vision, path, "config.vision");
     auto in = std::make_unique<learn::FrozenEncoderActorInput>(p.vision->spec(), encoder,

@@ -22,9 +22,12 @@ class FrozenEncoderActorInput;
 }
 
 /// What the actor of a policy reads. "teacher": the privileged 154-dim teacher layout; "ours":
-/// proprioception + frozen embeddings of the current and goal clouds + their centroids.
-enum class PolicyMethod { kTeacher, kOurs };
-REORIENT_ENUM_NAMES(PolicyMethod, {PolicyMethod::kTeacher, "teacher"}, {PolicyMethod::kOurs, "ours"})
+/// proprioception + frozen embeddings of the current and goal clouds + their centroids;
+/// "student": proprioception + the fused current and goal clouds through its own PointNet++,
+/// distilled from a teacher (engine/learn/distillation.h).
+enum class PolicyMethod { kTeacher, kOurs, kStudent };
+REORIENT_ENUM_NAMES(PolicyMethod, {PolicyMethod::kTeacher, "teacher"}, {PolicyMethod::kOurs, "ours"},
+                    {PolicyMethod::kStudent, "student"})
 
 /// The frozen encoder of a point-cloud policy, checked before anything runs: the file exists and
 /// is an encoder (RunError naming `field` and the file otherwise); the task's object is one it
@@ -46,6 +49,7 @@ struct PolicyEnv {
 };
 
 /// `encoder` (null for the teacher) is shared, not copied: every input built on it is frozen.
+/// The student's env has no ActorInput (`input` null): its network reads VecStep itself.
 PolicyEnv make_policy_env(PolicyMethod method, const EnvPoolConfig& env_cfg,
                           const VisionConfig& vision, const nn::PointNet2Encoder& encoder,
                           const std::string& encoder_path, const std::string& path);

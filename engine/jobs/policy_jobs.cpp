@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <memory>
 #include <sstream>
+#include <type_traits>
 
 #include "engine/core/error.h"
 #include "engine/core/fs.h"
@@ -16,9 +17,11 @@
 #include "engine/jobs/policy_env.h"
 #include "engine/jobs/registry.h"
 #include "engine/jobs/sim_vec_env.h"
+#include "engine/jobs/student_jobs.h"
 #include "engine/jobs/vision_vec_env.h"
 #include "engine/geometry/cloud_codec.h"
 #include "engine/geometry/so3.h"
+#include "engine/learn/checkpoint.h"
 #include "engine/learn/frozen_encoder_input.h"
 #include "engine/eval/policy_eval.h"
 #include "engine/learn/policy_checkpoint.h"
@@ -36,6 +39,7 @@ json resolve_with_preset(const json& user) {
     const Preset preset = parse_enum<Preset>(user["preset"].get<std::string>(), "config.preset");
     base.ppo = learn::ppo_preset(preset);
     base.preset = preset;
+    if constexpr (std::is_same_v<C, PolicyTrainJobConfig>) base.student = learn::student_preset(preset);
   }
   json doc = config::to_json(base);
   if (user.is_object()) doc.merge_patch(user);
@@ -72,12 +76,31 @@ void PolicyTrainJobConfig::validate(const std::string& path) const {
     if (encoder.checkpoint.empty())
       throw ConfigError(path + ".encoder.checkpoint", "method 'ours' needs an encoder checkpoint");
   }
+  if (method == PolicyMethod::kStudent) {
+    if (env.actor_layout != ActorLayout::kProprio)
+      throw ConfigError(path + ".env.actor_layout",
+                        "method 'student' reads the 'proprio' layout (the teacher's comes from "
+                        "the privileged state), got '" +
+                            std::string(enum_name(env.actor_layout)) + "'");
+    if (teacher.checkpoint.empty())
+      throw ConfigError(path + ".teacher.checkpoint",
+                        "method 'student' needs the teacher policy it imitates");
+    if (vision.num_points <= 0)
+      throw ConfigError(path + ".vision.num_points",
+                        "method 'student' has no encoder to take the point count from: set the "
+                        "rows of each cloud block (the paper's: 1024)");
+    if (!curriculum.stages.empty())
+      throw ConfigError(path + ".curriculum.stages",
+                        "method 'student' imitates its teacher on the task's goals; a goal "
+                        "curriculum is for the PPO methods");
+  }
   if (!curriculum.stages.empty() && eval.every <= 0)
     throw ConfigError(path + ".eval.every",
                       "a goal curriculum moves on at the periodic evaluation; set eval.every > 0");
 }
 
 void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
+  if (cfg.method == PolicyMethod::kStudent) return run_student_train(cfg, ctx);
   nn::set_torch_threads(cfg.torch_threads);
   VisionConfig vision = cfg.vision;
   nn::PointNet2Encoder encoder{nullptr};
@@ -250,10 +273,29 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
 void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
   nn::set_torch_threads(cfg.torch_threads);
   json meta;
-  learn::ActorCritic model = learn::load_policy(cfg.checkpoint, &meta);
-  // The method from the header, with the encoder it was trained with.
-  PolicyInputs inputs =
-      policy_inputs_of(meta, cfg.checkpoint, cfg.encoder.checkpoint, cfg.vision, cfg.objects, ctx);
+  learn::ActorCritic model{nullptr};
+  learn::StudentPolicy student{nullptr};
+  PolicyInputs inputs;
+  if (learn::read_checkpoint_meta(cfg.checkpoint).value("format", std::string()) ==
+      learn::kStudentCheckpointFormat) {
+    // A distilled student: its clouds as it was trained on them (rows per block from its header).
+    student = learn::load_student(cfg.checkpoint, &meta);
+    inputs.method = PolicyMethod::kStudent;
+    inputs.vision = cfg.vision;
+    const int rows = meta.value("vision", json::object()).value("num_points", 0);
+    if (inputs.vision.num_points == 0) inputs.vision.num_points = rows;
+    if (inputs.vision.num_points != rows)
+      throw RunError("config.vision.num_points is " + std::to_string(inputs.vision.num_points) +
+                     " but student '" + cfg.checkpoint + "' was trained on " +
+                     std::to_string(rows) + " rows per cloud block");
+    ctx.log("policy method student (teacher " +
+            meta.value("teacher_checkpoint", std::string("?")) + ")");
+  } else {
+    model = learn::load_policy(cfg.checkpoint, &meta);
+    // The method from the header, with the encoder it was trained with.
+    inputs = policy_inputs_of(meta, cfg.checkpoint, cfg.encoder.checkpoint, cfg.vision,
+                              cfg.objects, ctx);
+  }
   const PolicyMethod method = inputs.method;
   const VisionConfig& vision = inputs.vision;
   nn::PointNet2Encoder& encoder = inputs.encoder;
@@ -266,21 +308,25 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
     const std::string& object = cfg.objects[oi];
     ctx.progress(static_cast<double>(oi) / cfg.objects.size(), "evaluating " + object);
     const EnvPoolConfig env_cfg = eval::protocol_env(cfg.env, object, cfg.trials);
-    if (method == PolicyMethod::kOurs && env_cfg.actor_layout != ActorLayout::kProprio)
+    if (method != PolicyMethod::kTeacher && env_cfg.actor_layout != ActorLayout::kProprio)
       throw ConfigError("config.env.actor_layout",
-                        "policy " + cfg.checkpoint + " (method ours) reads the 'proprio' layout, got '" +
+                        "policy " + cfg.checkpoint + " (method " + enum_name(method) +
+                            ") reads the 'proprio' layout, got '" +
                             std::string(enum_name(env_cfg.actor_layout)) + "'");
     PolicyEnv penv =
         make_policy_env(method, env_cfg, vision, encoder, encoder_path, "config.env");
     learn::VecEnv& env = penv.env();
     const auto spec = env.spec();
-    if (penv.input->dim() != meta.value("actor_dim", -1) ||
-        spec.critic_dim != meta.value("critic_dim", -1))
+    const int actor_dim = student ? student->proprio_dim() : penv.input->dim();
+    const int trained_dim = student ? meta.value("proprio_dim", -1) : meta.value("actor_dim", -1);
+    if (actor_dim != trained_dim || spec.critic_dim != meta.value("critic_dim", -1))
       throw RunError("checkpoint " + cfg.checkpoint + " was trained on actor " +
                      meta.value("actor_layout", std::string("?")) + " (" +
                      std::to_string(meta.value("actor_dim", -1)) + "), this env gives " +
-                     spec.actor_layout + " (" + std::to_string(penv.input->dim()) + ")");
-    learn::ActorInput& input = *penv.input;
+                     spec.actor_layout + " (" + std::to_string(actor_dim) + ")");
+    const eval::ActFn act = student
+                                ? eval::student_actions(student, inputs.vision.rig.target)
+                                : eval::actor_critic_actions(model, *penv.input);
     // Frames: the viewer is built once per object (its mesh) and only when frames are wanted.
     std::unique_ptr<SimViewer> viewer;
     const int video_trials = std::min(cfg.video_trials, spec.num_envs);
@@ -294,17 +340,20 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
     auto on_vision_step = [&](int t, const std::vector<bool>& done) {
       if (!penv.vision || done[0]) return;
       const VisionBatch& b = penv.vision->last();
-      torch::Tensor z;
-      {
-        torch::NoGradGuard no_grad;
-        z = encoder->forward(torch::cat({b.current.slice(0, 0, 1), b.goal.slice(0, 0, 1)}));
+      if (encoder) {
+        torch::Tensor z;
+        {
+          torch::NoGradGuard no_grad;
+          z = encoder->forward(torch::cat({b.current.slice(0, 0, 1), b.goal.slice(0, 0, 1)}));
+        }
+        const double latent = (z[0] - z[1]).norm().item<double>();
+        const EnvData::Poses poses = penv.pool().env(0).poses();
+        const double d_r =
+            so3::geodesic(so3::Quat(poses.object.rotation()).normalized(), poses.goal);
+        ctx.metric(vision_step, "latent_distance", latent);
+        ctx.metric(vision_step, "geodesic_distance", d_r);
+        ++vision_step;
       }
-      const double latent = (z[0] - z[1]).norm().item<double>();
-      const EnvData::Poses poses = penv.pool().env(0).poses();
-      const double d_r = so3::geodesic(so3::Quat(poses.object.rotation()).normalized(), poses.goal);
-      ctx.metric(vision_step, "latent_distance", latent);
-      ctx.metric(vision_step, "geodesic_distance", d_r);
-      ++vision_step;
       if (cfg.frame_every > 0 && t % cfg.frame_every == 0) {
         auto row = [&](const torch::Tensor& clouds, std::int64_t n) {
           const auto c = clouds[0].contiguous();
@@ -339,8 +388,8 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
     std::optional<torch::Generator> sample;
     if (cfg.actions == EvalActions::kStochastic)
       sample = at::make_generator<at::CPUGeneratorImpl>(env_cfg.seed * 7919ULL + oi + 1);
-    const auto episodes = eval::run_episodes(model, input, env, env_cfg.task.episode_length + 1,
-                                             on_step, sample);
+    const auto episodes =
+        eval::run_episodes(act, env, env_cfg.task.episode_length + 1, on_step, sample);
     for (int k = 0; k < video_trials; ++k) {
       if (written[k] == 0) continue;
       char rel[160];

@@ -7,6 +7,9 @@
 //                 EGL; engine/learn/frozen_encoder_input.h). The encoder is checked against the
 //                 task (its recorded objects) and the vision config (its point count) before
 //                 anything runs.
+//                 "student" the distilled point-cloud student (engine/jobs/student_jobs.h):
+//                 DAgger from the teacher policy `teacher.checkpoint` (`distill`, `student`),
+//                 its validation and best checkpoint as below.
 //                 With eval.every > 0 it evaluates the policy mean every eval.every iterations
 //                 (policy.eval's protocol on the training task) and keeps the best checkpoint
 //                 as policy_best.pt: PPO's last iterate is not its best.
@@ -39,7 +42,9 @@
 #include "engine/core/run_context.h"
 #include "engine/scene/sim_viewer.h"
 #include "engine/learn/classic_control.h"
+#include "engine/learn/distillation.h"
 #include "engine/learn/ppo_config.h"
+#include "engine/learn/student_policy.h"
 #include "engine/jobs/policy_env.h"
 #include "engine/scene/vision_observer.h"
 #include "engine/sim/env_pool.h"
@@ -92,6 +97,19 @@ struct PolicyEncoderConfig {
   }
 };
 
+/// The teacher a student imitates.
+struct PolicyTeacherConfig {
+  std::string checkpoint;
+
+  template <class V>
+  void visit(V& v) {
+    v("checkpoint", checkpoint,
+      "teacher policy (policy.pt / policy_best.pt of a method \"teacher\" policy.train); method "
+      "\"student\"",
+      Rule().path());
+  }
+};
+
 struct PolicyTrainJobConfig {
   PolicyMethod method = PolicyMethod::kTeacher;
   Preset preset = Preset::kSmall;
@@ -101,13 +119,21 @@ struct PolicyTrainJobConfig {
   PolicyTrainEvalConfig eval;
   GoalCurriculumConfig curriculum;  ///< engine/sim/goal_curriculum.h; needs eval.every > 0
   PolicyEncoderConfig encoder;  ///< "ours"
-  VisionConfig vision;          ///< "ours"
+  VisionConfig vision;          ///< "ours", "student"
+  PolicyTeacherConfig teacher;  ///< "student"
+  learn::StudentNetConfig student = learn::student_preset(Preset::kSmall);  ///< "student"
+  learn::DistillationConfig distill;                                        ///< "student"
 
   template <class V>
   void visit(V& v) {
-    v("method", method, "what the actor reads: \"teacher\" (privileged) or \"ours\" (clouds)");
+    v("method", method,
+      "what the actor reads: \"teacher\" (privileged), \"ours\" (frozen embeddings of the "
+      "clouds) or \"student\" (the clouds, distilled from a teacher)");
     v("encoder", encoder, "method ours: the frozen encoder");
-    v("vision", vision, "method ours: cameras, sensor and clouds");
+    v("vision", vision, "methods ours and student: cameras, sensor and clouds");
+    v("teacher", teacher, "method student: the teacher it imitates");
+    v("student", student, "method student: its network (defaults from `preset`)");
+    v("distill", distill, "method student: DAgger distillation (replaces `ppo`)");
     v("preset", preset, "PPO preset supplying the defaults of `ppo`");
     v("env", env, "the vectorised reorientation environments");
     v("ppo", ppo, "PPO (defaults from `preset`)");

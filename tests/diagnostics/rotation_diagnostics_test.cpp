@@ -6,6 +6,11 @@
 
 #include <cmath>
 
+#include "engine/diagnostics/embedder.h"
+#include "engine/learn/student_policy.h"
+#include "engine/core/rng.h"
+#include "engine/geometry/mesh.h"
+
 namespace reorient::diagnostics {
 namespace {
 
@@ -203,6 +208,35 @@ TEST(RotationDiagnostics, UntrainedEncoderRunsAndGridErrorsNameTheField) {
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.field(), "config.sweep.step_degrees");
   }
+}
+
+
+// The student's tower as an embedder: the rotated cloud is the current block and the same
+// points at the identity (moved by the goal offset) the goal block, so the embedding is the
+// descriptor of exactly that fused cloud, and z(I) is the descriptor at the goal.
+TEST(RotationDiagnostics, StudentEmbedderEmbedsTheFusedCloudAtItsGoal) {
+  torch::manual_seed(4);
+  learn::StudentPolicy student(133, 20, learn::student_preset(Preset::kSmall));
+  StudentEmbedder emb(student, 64, {{"type", "student"}}, 8);
+  EXPECT_EQ(emb.dim(), 64);
+  EXPECT_EQ(emb.num_points(), 64);
+  Rng rng(1);
+  const PointCloud base = sample_surface(library_object("rubiks_cube").mesh, 64, rng);
+  const so3::Quat q = axis_rotation(1, 50);
+  const Eigen::MatrixXd z = embed_rotations(emb, base, {so3::Quat::Identity(), q}, 8);
+  // By hand: [base rotated by q ; base + offset].
+  PointCloud cur = base;
+  rotate(&cur, q);
+  torch::Tensor fused = torch::empty({1, 128, 6});
+  std::copy(cur.data(), cur.data() + 64 * 6, fused.data_ptr<float>());
+  std::copy(base.data(), base.data() + 64 * 6, fused.data_ptr<float>() + 64 * 6);
+  const auto& off = student->config().goal_offset;
+  for (int i = 64; i < 128; ++i)
+    for (int k = 0; k < 3; ++k) fused[0][i][k] += static_cast<float>(off[k]);
+  torch::NoGradGuard ng;
+  const torch::Tensor d = student->descriptor(fused, torch::ones({1, 128}, torch::kUInt8));
+  for (int k = 0; k < 64; ++k) EXPECT_NEAR(z(1, k), d[0][k].item<double>(), 1e-4) << k;
+  EXPECT_GT((z.row(1) - z.row(0)).norm(), 1e-4);  // a rotation moves it
 }
 
 }  // namespace

@@ -548,5 +548,141 @@ TEST(PolicyJobs, PaperOursPresetRunsAnIterationAtReducedScale) {
   EXPECT_EQ(meta["actor_input_config"]["num_points"], 1024);
 }
 
+
+// A teacher checkpoint for the student tests: 1 PPO iteration of the teacher on 2 envs.
+fs::path tiny_teacher(const fs::path& dir) {
+  const auto& r = builtin_registry();
+  MemoryContext ctx(dir);
+  r.find("policy.train")
+      ->run(r.validate({{"kind", "policy.train"},
+                        {"config", {{"env", {{"num_envs", 2}, {"task", {{"episode_length", 10}}}}},
+                                    {"ppo", {{"policy", {{"actor_hidden", {16}},
+                                                         {"critic_hidden", {16}}}},
+                                             {"runner", {{"iterations", 1},
+                                                         {"num_steps_per_env", 4}}}}}}}})
+                .config,
+            ctx);
+  return ctx.artifacts_dir() / "policy.pt";
+}
+
+json student_config(const fs::path& teacher, int iterations) {
+  return {{"method", "student"},
+          {"teacher", {{"checkpoint", teacher.string()}}},
+          {"vision", {{"num_points", 64}}},
+          {"env", {{"num_envs", 3}, {"actor_layout", "proprio"}, {"task", {{"episode_length", 10}}}}},
+          {"distill", {{"iterations", iterations}, {"num_steps_per_env", 4},
+                       {"num_learning_epochs", 2}}},
+          {"eval", {{"every", 1}, {"trials", 2}}},
+          {"torch_threads", 2}};
+}
+
+// The distilled student end to end: DAgger iterations on the cameras' clouds labelled by a
+// teacher checkpoint, the validation keeping the best checkpoint, then the protocol on it.
+TEST(PolicyJobs, StudentDistilsFromATeacherAndEvaluates) {
+  const auto& r = builtin_registry();
+  const fs::path root = fs::temp_directory_path() / "reorient_student_job";
+  const fs::path teacher = tiny_teacher(root / "teacher");
+  MemoryContext tctx(root / "train");
+  r.find("policy.train")
+      ->run(r.validate({{"kind", "policy.train"}, {"config", student_config(teacher, 2)}}).config,
+            tctx);
+  EXPECT_EQ(tctx.summary_json["iterations"], 2);
+  EXPECT_EQ(tctx.summary_json["method"], "student");
+  EXPECT_TRUE(tctx.has_metric("distill_loss"));
+  EXPECT_TRUE(tctx.has_metric("action_mse"));
+  EXPECT_TRUE(tctx.has_metric("eval_success_rate"));
+  const fs::path ckpt = tctx.artifacts_dir() / "policy.pt";
+  const json meta = learn::read_checkpoint_meta(ckpt);
+  EXPECT_EQ(meta["format"], learn::kStudentCheckpointFormat);
+  EXPECT_EQ(meta["proprio_dim"], 133);
+  EXPECT_EQ(meta["critic_dim"], 190);
+  EXPECT_EQ(meta["vision"]["num_points"], 64);
+  EXPECT_EQ(meta["teacher_checkpoint"], teacher.string());
+  EXPECT_EQ(meta["student"], config::to_json(learn::student_preset(Preset::kSmall)));
+  EXPECT_TRUE(fs::exists(tctx.artifacts_dir() / "policy_best.pt"));
+
+  MemoryContext ectx(root / "eval");
+  r.find("policy.eval")
+      ->run(r.validate({{"kind", "policy.eval"},
+                        {"config", {{"checkpoint", ckpt.string()},
+                                    {"trials", 2},
+                                    {"env", {{"actor_layout", "proprio"},
+                                             {"task", {{"episode_length", 10}}}}},
+                                    {"frame_every", 5},
+                                    {"video_trials", 0}}}})
+                .config,
+            ectx);
+  EXPECT_EQ(ectx.summary_json["method"], "student");
+  const json& obj = ectx.summary_json["objects"][0];
+  EXPECT_EQ(obj["trials"], 2);
+  EXPECT_EQ(obj["successes"].get<int>() + obj["drops"].get<int>() + obj["timeouts"].get<int>() +
+                obj["faults"].get<int>(),
+            2);
+  // Another row count than the student's is refused, naming both.
+  const std::string m = run_error(
+      {{"kind", "policy.eval"},
+       {"config", {{"checkpoint", ckpt.string()},
+                   {"trials", 1},
+                   {"vision", {{"num_points", 128}}},
+                   {"env", {{"actor_layout", "proprio"}}},
+                   {"video_trials", 0}}}});
+  EXPECT_NE(m.find("128"), std::string::npos) << m;
+  EXPECT_NE(m.find("64"), std::string::npos) << m;
+}
+
+// A teacher that does not fit the task is refused before any env is stepped, naming both
+// layouts; missing fields are config errors on their paths.
+TEST(PolicyJobs, StudentRefusesATeacherOfAnotherLayout) {
+  const fs::path root = fs::temp_directory_path() / "reorient_student_bad_teacher";
+  auto train = [](const json& config) { return json{{"kind", "policy.train"}, {"config", config}}; };
+  json none = student_config("x", 1);
+  none.erase("teacher");
+  EXPECT_EQ(field_of(train(none)), "config.teacher.checkpoint");
+  json rows = student_config("x", 1);
+  rows.erase("vision");
+  EXPECT_EQ(field_of(train(rows)), "config.vision.num_points");
+  json layout = student_config("x", 1);
+  layout["env"]["actor_layout"] = "teacher";
+  EXPECT_EQ(field_of(train(layout)), "config.env.actor_layout");
+  std::string m = run_error(train(student_config(root / "missing.pt", 1)));
+  EXPECT_NE(m.find("missing.pt"), std::string::npos) << m;
+  // A PPO policy of the point-mass task: its layout and action count, and the task's.
+  const auto& r = builtin_registry();
+  MemoryContext pctx(root / "classic");
+  r.find("ppo.classic")
+      ->run(r.validate({{"kind", "ppo.classic"},
+                        {"config", {{"ppo", {{"runner", {{"iterations", 1}}}}}, {"eval_envs", 2}}}})
+                .config,
+            pctx);
+  m = run_error(train(student_config(pctx.artifacts_dir() / "policy.pt", 1)));
+  EXPECT_NE(m.find("config.teacher.checkpoint"), std::string::npos) << m;
+  EXPECT_NE(m.find("'teacher' (154)"), std::string::npos) << m;
+  EXPECT_NE(m.find("'critic' (190)"), std::string::npos) << m;
+  EXPECT_NE(m.find("20 actions"), std::string::npos) << m;
+}
+
+// configs/policy_student_paper.json as shipped (the paper's network and distillation) cut down
+// to 2 envs and 1 iteration of 2 steps.
+TEST(PolicyJobs, PaperStudentPresetRunsAnIterationAtReducedScale) {
+  json spec =
+      json::parse(read_file(fs::path(REORIENT_SOURCE_DIR) / "configs/policy_student_paper.json"));
+  const fs::path root = fs::temp_directory_path() / "reorient_student_paper";
+  spec["config"]["teacher"]["checkpoint"] = tiny_teacher(root / "teacher").string();
+  spec["config"]["env"]["num_envs"] = 2;
+  spec["config"]["vision"]["sensor"] = "points";
+  spec["config"]["distill"]["iterations"] = 1;
+  spec["config"]["distill"]["num_steps_per_env"] = 2;
+  spec["config"]["distill"]["num_learning_epochs"] = 1;
+  spec["config"]["eval"]["every"] = 0;
+  spec["config"]["torch_threads"] = 2;
+  const auto& r = builtin_registry();
+  MemoryContext ctx(root / "run");
+  r.find("policy.train")->run(r.validate(spec).config, ctx);
+  EXPECT_EQ(ctx.summary_json["iterations"], 1);
+  const json meta = learn::read_checkpoint_meta(ctx.artifacts_dir() / "policy.pt");
+  EXPECT_EQ(meta["vision"]["num_points"], 1024);
+  EXPECT_EQ(meta["student"], config::to_json(learn::student_preset(Preset::kPaper)));
+}
+
 }  // namespace
 }  // namespace reorient
