@@ -90,7 +90,9 @@ DistillStats DistillationRunner::iterate() {
     torch::Tensor action, label;
     {
       torch::NoGradGuard no_grad;
-      label = teacher_(critic_obs_).to(torch::kFloat32);
+      // The action the teacher takes: the env clips every action to [-1, 1], so a mean of
+      // 2.5 acts as 1 and the student is not asked for more.
+      label = teacher_(critic_obs_).to(torch::kFloat32).clamp(-1.0, 1.0);
       auto [mean, std] = student_->distribution(proprio_, cloud_);
       action = mean + std * torch::randn(mean.sizes(), gen_);
       if (beta > 0) {

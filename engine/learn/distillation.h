@@ -5,8 +5,9 @@
 //   collect   num_steps_per_env steps of every env. The STUDENT acts: its action is a sample of
 //             its Gaussian (or, with probability teacher_mix(iteration) per env and step, the
 //             teacher's action: beta-mixing, 0 by default as in RSL-RL and Visual Dexterity);
-//             the teacher labels every visited state with its deterministic action (its mean)
-//             from the privileged observation. So the data are the student's own states, the
+//             the teacher labels every visited state with its deterministic action (its mean,
+//             clipped to the action range [-1, 1] as the env clips it) from the privileged
+//             observation. So the data are the student's own states, the
 //             labels the teacher's answers there: DAgger. Only the student's proprio normaliser
 //             updates (on every observation received); the teacher is frozen.
 //   update    num_learning_epochs passes over the rollout (T x E rows), each split into
