@@ -684,5 +684,24 @@ TEST(PolicyJobs, PaperStudentPresetRunsAnIterationAtReducedScale) {
   EXPECT_EQ(meta["student"], config::to_json(learn::student_preset(Preset::kPaper)));
 }
 
+
+// The shipped small teacher and student (models/) load and run under the protocol with their
+// evaluation presets (2 trials here; the presets' 100 give the README's figures).
+TEST(PolicyJobs, ShippedTeacherAndStudentEvaluate) {
+  const auto& r = builtin_registry();
+  for (const char* preset : {"policy_eval_teacher_small.json", "policy_eval_student_small.json"}) {
+    SCOPED_TRACE(preset);
+    json spec = json::parse(read_file(fs::path(REORIENT_SOURCE_DIR) / "configs" / preset));
+    json& c = spec["config"];
+    c["checkpoint"] = (fs::path(REORIENT_SOURCE_DIR) / c["checkpoint"].get<std::string>()).string();
+    c["trials"] = 2;
+    c["video_trials"] = 0;
+    c["frame_every"] = 0;
+    MemoryContext ctx(fs::temp_directory_path() / "reorient_shipped_policy_eval");
+    r.find("policy.eval")->run(r.validate(spec).config, ctx);
+    EXPECT_EQ(ctx.summary_json["objects"][0]["trials"], 2);
+  }
+}
+
 }  // namespace
 }  // namespace reorient
