@@ -55,6 +55,12 @@ const std::vector<Benchmark>& all() {
        "  into collection and update, against the first layout in the same run; --ranks 1,2\n"
        "  also runs each layout as R data-parallel processes (c10d Gloo, --envs envs each).",
        bench_train},
+      {"student",
+       "reorient bench student [--presets small,paper] [--batch 256] [--envs 64] [--seconds 2]\n"
+       "  the distilled student's cost: samples/s of a DAgger update (forward + backward + Adam on\n"
+       "  a mini-batch of fused clouds) and clouds/s of acting (no grad, one per env), per preset,\n"
+       "  against the small frozen encoder's inference per cloud in the same run",
+       bench_student},
   };
   return list;
 }

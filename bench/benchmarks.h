@@ -49,5 +49,6 @@ int bench_tsne(const std::vector<std::string>& args);
 int bench_sim(const std::vector<std::string>& args);
 int bench_vision(const std::vector<std::string>& args);
 int bench_train(const std::vector<std::string>& args);
+int bench_student(const std::vector<std::string>& args);
 
 }  // namespace reorient::bench

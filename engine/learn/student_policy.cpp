@@ -62,6 +62,25 @@ StudentNetConfig student_preset(Preset preset) {
   return c;
 }
 
+std::int64_t student_macs(const StudentNetConfig& config, int rows, int proprio_dim,
+                          int num_actions) {
+  auto mlp = [](const std::vector<int>& w) {
+    std::int64_t m = 0;
+    for (std::size_t j = 0; j + 1 < w.size(); ++j) m += std::int64_t(w[j]) * w[j + 1];
+    return m;
+  };
+  std::int64_t n = rows, total = 0;
+  for (const auto& s : config.stages) {
+    n = nn::stage_centres(s.ratio, n);
+    total += n * s.max_neighbours * mlp(s.mlp);
+  }
+  total += n * mlp(config.final_mlp);
+  std::vector<int> actor = {proprio_dim + config.descriptor_dim()};
+  actor.insert(actor.end(), config.actor_hidden.begin(), config.actor_hidden.end());
+  actor.push_back(num_actions);
+  return total + mlp(actor);
+}
+
 StudentCloud student_cloud(const CloudObs& clouds, const std::array<double, 3>& origin,
                            const std::array<double, 3>& goal_offset) {
   if (!clouds.defined() || !clouds.goal.defined() || !clouds.current_mask.defined())

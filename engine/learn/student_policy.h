@@ -88,6 +88,11 @@ struct StudentNetConfig {
 /// (256, 128): 16 M multiply-adds per fused cloud.
 StudentNetConfig student_preset(Preset preset);
 
+/// Multiply-accumulates of one forward pass on a fused cloud of `rows` rows: the shared MLPs
+/// of every stage (K slots per centre, padded or not), the final MLP and the actor MLP.
+std::int64_t student_macs(const StudentNetConfig& config, int rows, int proprio_dim = 133,
+                          int num_actions = 20);
+
 /// The student's cloud input.
 struct StudentCloud {
   torch::Tensor points;  ///< (E, 2N, 6) float32: current block, then goal block (see the top)

@@ -673,6 +673,7 @@ TEST(PolicyJobs, PaperStudentPresetRunsAnIterationAtReducedScale) {
   spec["config"]["distill"]["iterations"] = 1;
   spec["config"]["distill"]["num_steps_per_env"] = 2;
   spec["config"]["distill"]["num_learning_epochs"] = 1;
+  spec["config"]["distill"]["num_mini_batches"] = 1;
   spec["config"]["eval"]["every"] = 0;
   spec["config"]["torch_threads"] = 2;
   const auto& r = builtin_registry();

@@ -215,6 +215,18 @@ TEST(Student, ConfigChecksNameTheField) {
   EXPECT_NO_THROW(student_preset(Preset::kSmall).validate("s"));
 }
 
+// The paper's network on 2048 rows, counted by hand: SA1 512 centres x 64 x (6*64 + 64*128),
+// SA2 128 x 64 x (131*192 + 192*256), SA3 128 x 64 x (259*256 + 256*256), the final MLP on 128
+// points, the actor (133 + 256) -> 512 -> 256 -> 128 -> 20.
+TEST(Student, MultiplyAddsMatchAHandCount) {
+  const std::int64_t sa = 512LL * 64 * (6 * 64 + 64 * 128) + 128LL * 64 * (131 * 192 + 192 * 256) +
+                          128LL * 64 * (259 * 256 + 256 * 256);
+  const std::int64_t fin = 128LL * (259 * 256 + 256 * 256);
+  const std::int64_t actor = 389LL * 512 + 512 * 256 + 256 * 128 + 128 * 20;
+  EXPECT_EQ(student_macs(student_preset(Preset::kPaper), 2048), sa + fin + actor);
+  EXPECT_EQ(sa + fin + actor, 1986991104LL);
+}
+
 TEST(Student, TeacherMixIsLinearOverItsIterations) {
   TeacherMixConfig m{1.0, 0.0, 10};
   EXPECT_DOUBLE_EQ(m.at(0), 1.0);
