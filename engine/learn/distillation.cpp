@@ -28,6 +28,13 @@ class StudentStateImpl : public torch::nn::Module {
 };
 TORCH_MODULE(StudentState);
 
+/// The configured loss of the student's Gaussian (mean, std) against the teacher's labels.
+torch::Tensor behaviour_loss(DistillLoss kind, const torch::Tensor& mean, const torch::Tensor& std,
+                             const torch::Tensor& labels) {
+  if (kind == DistillLoss::kMse) return (mean - labels).pow(2).mean();
+  return -ActorCriticImpl::log_prob(mean, std, labels).mean();
+}
+
 }  // namespace
 
 double TeacherMixConfig::at(int iteration) const {
@@ -75,8 +82,7 @@ void DistillationRunner::observe(const VecStep& step) {
 torch::Tensor DistillationRunner::loss(const torch::Tensor& proprio, const StudentCloud& cloud,
                                        const torch::Tensor& labels) {
   auto [mean, std] = student_->distribution(proprio, cloud);
-  if (cfg_.loss == DistillLoss::kMse) return (mean - labels).pow(2).mean();
-  return -ActorCriticImpl::log_prob(mean, std, labels).mean();
+  return behaviour_loss(cfg_.loss, mean, std, labels);
 }
 
 DistillStats DistillationRunner::iterate() {
@@ -134,9 +140,7 @@ DistillStats DistillationRunner::iterate() {
       const StudentCloud c{X.index_select(0, idx), M.index_select(0, idx)};
       const torch::Tensor a = A.index_select(0, idx);
       auto [mean, std] = student_->distribution(P.index_select(0, idx), c);
-      const torch::Tensor l = cfg_.loss == DistillLoss::kMse
-                                  ? (mean - a).pow(2).mean()
-                                  : -ActorCriticImpl::log_prob(mean, std, a).mean();
+      const torch::Tensor l = behaviour_loss(cfg_.loss, mean, std, a);
       const double lv = l.item<double>();
       if (!std::isfinite(lv))
         throw RunError("non-finite distillation loss in the update of iteration " +
