@@ -38,6 +38,8 @@ REORIENT_HANDLER(get_artifact);
 REORIENT_HANDLER(list_snapshots);
 REORIENT_HANDLER(get_cloud);
 REORIENT_HANDLER(get_latest_frame);
+// handlers_controls.cpp
+REORIENT_HANDLER(send_control);
 // sse.cpp
 REORIENT_HANDLER(stream_events);
 // dashboard.cpp
@@ -46,6 +48,9 @@ REORIENT_HANDLER(get_dashboard_asset);
 REORIENT_HANDLER(get_dashboard_file);
 
 #undef REORIENT_HANDLER
+
+/// A fresh control token (32 hex digits from /dev/urandom; handlers_controls.cpp).
+std::string new_control_token();
 
 // Shared helpers (handlers_jobs.cpp).
 /// Rejects query parameters the endpoint does not know (access_token is always allowed).

@@ -182,12 +182,16 @@ void submit_job(App& app, const httplib::Request& req, httplib::Response& res) {
   }
   auto job = app.store.job(created.id);
   res.set_header("Location", job_url(created.id));
-  send_json(res,
-            {{"id", created.id},
-             {"state", enum_name(job ? job->state : store::State::kQueued)},
-             {"url", job_url(created.id)},
-             {"created", created.created}},
-            created.created ? 201 : 200);
+  json answer = {{"id", created.id},
+                 {"state", enum_name(job ? job->state : store::State::kQueued)},
+                 {"url", job_url(created.id)},
+                 {"created", created.created}};
+  // A kind that takes controls: its token, to this answer only (and to a replay of it).
+  if (builtin_registry().find(spec.kind)->control) {
+    if (created.created) app.store.set_control_token(created.id, new_control_token());
+    if (auto token = app.store.control_token(created.id)) answer["control_token"] = *token;
+  }
+  send_json(res, answer, created.created ? 201 : 200);
 }
 
 void get_job(App& app, const httplib::Request& req, httplib::Response& res) {

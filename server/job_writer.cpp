@@ -72,6 +72,7 @@ void JobWriter::snapshot(const std::string& kind, const std::string& name, std::
   it.text = path;
   it.size = size;
   pending_.push_back(std::move(it));
+  urgent_ = true;  // viewers wait for snapshots: commit now, not at the next interval
   cv_.notify_one();
 }
 
@@ -89,8 +90,9 @@ void JobWriter::loop() {
   std::unique_lock<std::mutex> lock(mu_);
   while (!stop_) {
     cv_.wait_for(lock, options_.flush_interval,
-                 [&] { return stop_ || pending_.size() >= options_.max_batch; });
+                 [&] { return stop_ || urgent_ || pending_.size() >= options_.max_batch; });
     if (stop_) break;
+    urgent_ = false;
     lock.unlock();
     try {
       flush(nullptr);

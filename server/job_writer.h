@@ -1,7 +1,8 @@
 // The job process's side of the store: everything a running job publishes (metrics, progress,
 // log lines, snapshots, artifacts) is buffered and committed in batches, one transaction every
-// `flush_interval` or as soon as `max_batch` rows are waiting, so a job can log thousands of
-// metrics per second. A committed row survives any kill of the server or of the job.
+// `flush_interval` or as soon as `max_batch` rows are waiting (or a snapshot, which viewers wait
+// for), so a job can log thousands of metrics per second. A committed row survives any kill of
+// the server or of the job.
 #pragma once
 
 #include <atomic>
@@ -75,6 +76,7 @@ class JobWriter {
   std::vector<Item> pending_;
   std::optional<Progress> progress_;
   bool stop_ = false;
+  bool urgent_ = false;  ///< a snapshot is waiting: flush without waiting for the interval
   std::atomic<bool> cancel_{false};
   std::mutex flush_mu_;
   bool finished_ = false;

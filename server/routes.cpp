@@ -19,6 +19,7 @@ const std::vector<Route>& routes() {
       {"DELETE", "/api/jobs/{id}", A::kWrite, delete_job},
       {"POST", "/api/jobs/{id}/cancel", A::kWrite, cancel_job},
       {"POST", "/api/jobs/{id}/resume", A::kWrite, resume_job},
+      {"POST", "/api/jobs/{id}/controls", A::kWrite, send_control},
       {"GET", "/api/jobs/{id}/metrics", A::kRead, get_metrics},
       {"GET", "/api/jobs/{id}/events", A::kRead, stream_events},
       {"GET", "/api/jobs/{id}/log", A::kRead, get_log},

@@ -72,6 +72,15 @@ CREATE TABLE IF NOT EXISTS artifacts(
   size INTEGER NOT NULL,
   time REAL NOT NULL,
   PRIMARY KEY(job_id, path)) WITHOUT ROWID;
+CREATE TABLE IF NOT EXISTS control_tokens(
+  job_id INTEGER PRIMARY KEY REFERENCES jobs(id) ON DELETE CASCADE,
+  token TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS controls(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  time REAL NOT NULL,
+  body TEXT NOT NULL);
+CREATE INDEX IF NOT EXISTS controls_job ON controls(job_id, id);
 )SQL";
 
 // --- the jobs table's columns -----------------------------------------------------------
@@ -399,6 +408,41 @@ Store::Created Store::create_job(const JobSpec& spec, const std::optional<std::s
   insert_event(*c, id, "state", t0, {{"state", "queued"}, {"attempt", 0}});
   t.commit();
   return {id, true};
+}
+
+void Store::set_control_token(std::int64_t id, const std::string& token) {
+  auto c = conn();
+  auto s = c->prepare("INSERT OR IGNORE INTO control_tokens(job_id, token) VALUES(?, ?)");
+  s.bind(1, id).bind(2, token);
+  s.run();
+}
+
+std::optional<std::string> Store::control_token(std::int64_t id) {
+  auto c = conn();
+  auto s = c->prepare("SELECT token FROM control_tokens WHERE job_id = ?");
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  return s.text(0);
+}
+
+std::int64_t Store::add_control(std::int64_t id, const json& body) {
+  auto c = conn();
+  auto s = c->prepare("INSERT INTO controls(job_id, time, body) VALUES(?, ?, ?)");
+  s.bind(1, id).bind(2, now());
+  s.bind(3, body.dump(-1, ' ', false, json::error_handler_t::replace));
+  s.run();
+  return c->last_insert_id();
+}
+
+std::vector<Store::Control> Store::controls_after(std::int64_t id, std::int64_t after_id,
+                                                  int limit) {
+  auto c = conn();
+  auto s = c->prepare(
+      "SELECT id, body FROM controls WHERE job_id = ? AND id > ? ORDER BY id LIMIT ?");
+  s.bind(1, id).bind(2, after_id).bind(3, static_cast<std::int64_t>(limit));
+  std::vector<Control> out;
+  while (s.step()) out.push_back({s.i64(0), json::parse(s.text(1), nullptr, false)});
+  return out;
 }
 
 std::optional<Job> Store::job(std::int64_t id) {

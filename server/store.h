@@ -222,6 +222,19 @@ class Store {
   ResumeOutcome resume(std::int64_t id, State* state);
   DeleteOutcome delete_job(std::int64_t id, State* state);
 
+  // --- controls of interactive jobs (POST /api/jobs/{id}/controls) -------------------------
+  /// The job's control token (the first one set is kept: a replayed submission gets it back).
+  void set_control_token(std::int64_t id, const std::string& token);
+  std::optional<std::string> control_token(std::int64_t id);
+  /// Appends a validated control; returns its id (increasing in commit order).
+  std::int64_t add_control(std::int64_t id, const json& body);
+  struct Control {
+    std::int64_t id = 0;
+    json body;  ///< discarded (a JSON null) if the stored text no longer parses
+  };
+  /// The job's controls with id > after_id, oldest first.
+  std::vector<Control> controls_after(std::int64_t id, std::int64_t after_id, int limit);
+
   // --- events, metrics, snapshots, artifacts (store_events.cpp) ---------------------------
   /// Events with id > after_id in id order; `types` empty: every type.
   std::vector<Event> events_after(std::int64_t job_id, std::int64_t after_id, int limit,

@@ -108,6 +108,19 @@ void StoreRunContext::artifact(const std::string& relative_path) {
 
 void StoreRunContext::summary(const json& figures) { dir_.summary(figures); }
 
+std::vector<json> StoreRunContext::take_controls() {
+  std::vector<json> out;
+  try {
+    for (auto& c : store_.controls_after(job_id_, last_control_, 64)) {
+      last_control_ = c.id;
+      if (!c.body.is_discarded()) out.push_back({{"id", c.id}, {"control", std::move(c.body)}});
+    }
+  } catch (const std::exception& e) {  // a busy or failing store: the controls wait for the next call
+    dir_.log(std::string("warning: cannot read controls: ") + e.what());
+  }
+  return out;
+}
+
 bool StoreRunContext::should_stop() const {
   return dir_.should_stop() || writer_.cancel_requested();
 }

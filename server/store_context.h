@@ -30,6 +30,8 @@ class StoreRunContext : public RunContext {
   void artifact(const std::string& relative_path) override;
   void summary(const json& figures) override;
   bool should_stop() const override;
+  /// The job's controls from the store (POST /api/jobs/{id}/controls), each once.
+  std::vector<json> take_controls() override;
   std::filesystem::path artifacts_dir() const override { return dir_.artifacts_dir(); }
   std::optional<std::filesystem::path> resume_from() const override { return resume_from_; }
 
@@ -46,6 +48,7 @@ class StoreRunContext : public RunContext {
   store::JobWriter writer_;
   std::chrono::steady_clock::time_point start_;
   std::int64_t snapshot_seq_ = 0;
+  std::int64_t last_control_ = 0;  ///< id of the last control taken
 };
 
 }  // namespace reorient

@@ -44,6 +44,9 @@ class MemoryContext : public RunContext {
   bool should_stop() const override { return stop && stop(*this); }
   std::filesystem::path artifacts_dir() const override { return artifacts_; }
   std::optional<std::filesystem::path> resume_from() const override { return resume; }
+  std::vector<json> take_controls() override {
+    return controls ? controls(*this) : std::vector<json>{};
+  }
 
   std::filesystem::path root() const { return dir_; }
   /// (step, value) of every report of metric `name`, in order.
@@ -79,6 +82,8 @@ class MemoryContext : public RunContext {
   std::optional<std::filesystem::path> resume;
   /// should_stop() asks this (never stops when empty).
   std::function<bool(const MemoryContext&)> stop;
+  /// take_controls() returns what this gives at each call (none when empty).
+  std::function<std::vector<json>(MemoryContext&)> controls;
 
  private:
   std::filesystem::path dir_, artifacts_;

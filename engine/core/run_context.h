@@ -47,6 +47,12 @@ class RunContext {
   virtual std::filesystem::path artifacts_dir() const = 0;
   /// Set when the job resumes: the checkpoint to continue from.
   virtual std::optional<std::filesystem::path> resume_from() const { return std::nullopt; }
+  /// Commands sent to the running job since the last call, oldest first, each returned once:
+  /// {"id": n, "control": {...}} with the body as the kind's control parser normalised it
+  /// (JobKind::control; the server validates before storing, the engine parses again). Only
+  /// kinds that take controls (an interactive session) call it; backends without a channel
+  /// return none.
+  virtual std::vector<json> take_controls() { return {}; }
 };
 
 /// An encoded image that is both a file of the job and a snapshot for viewers: writes `bytes`

@@ -3,6 +3,7 @@
 #include "engine/assets/sample_job.h"
 #include "engine/jobs/diagnostics_jobs.h"
 #include "engine/jobs/encoder_jobs.h"
+#include "engine/jobs/interactive_jobs.h"
 #include "engine/jobs/policy_jobs.h"
 #include "engine/jobs/registry.h"
 #include "engine/jobs/render_jobs.h"
@@ -20,6 +21,7 @@ void register_builtin_kinds(JobRegistry* r) {
   register_diagnostics_kinds(r);
   register_policy_kinds(r);
   register_sim_kinds(r);
+  register_interactive_kinds(r);
 }
 
 }  // namespace reorient

@@ -46,6 +46,8 @@ struct PolicyEnv {
 
   learn::VecEnv& env() { return sim ? static_cast<learn::VecEnv&>(*sim) : *vision; }
   EnvPool& pool() { return sim ? sim->pool() : vision->pool(); }
+  /// The current state's observations without stepping (after a change between steps).
+  learn::VecStep observe() { return sim ? sim->observe() : vision->observe(); }
 };
 
 /// `encoder` (null for the teacher) is shared, not copied: every input built on it is frozen.

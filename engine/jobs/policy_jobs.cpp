@@ -14,6 +14,7 @@
 #include "engine/core/error.h"
 #include "engine/core/fs.h"
 #include "engine/core/timer.h"
+#include "engine/jobs/loaded_policy.h"
 #include "engine/jobs/policy_env.h"
 #include "engine/jobs/registry.h"
 #include "engine/jobs/sim_vec_env.h"
@@ -272,30 +273,9 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
 
 void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
   nn::set_torch_threads(cfg.torch_threads);
-  json meta;
-  learn::ActorCritic model{nullptr};
-  learn::StudentPolicy student{nullptr};
-  PolicyInputs inputs;
-  if (learn::read_checkpoint_meta(cfg.checkpoint).value("format", std::string()) ==
-      learn::kStudentCheckpointFormat) {
-    // A distilled student: its clouds as it was trained on them (rows per block from its header).
-    student = learn::load_student(cfg.checkpoint, &meta);
-    inputs.method = PolicyMethod::kStudent;
-    inputs.vision = cfg.vision;
-    const int rows = meta.value("vision", json::object()).value("num_points", 0);
-    if (inputs.vision.num_points == 0) inputs.vision.num_points = rows;
-    if (inputs.vision.num_points != rows)
-      throw RunError("config.vision.num_points is " + std::to_string(inputs.vision.num_points) +
-                     " but student '" + cfg.checkpoint + "' was trained on " +
-                     std::to_string(rows) + " rows per cloud block");
-    ctx.log("policy method student (teacher " +
-            meta.value("teacher_checkpoint", std::string("?")) + ")");
-  } else {
-    model = learn::load_policy(cfg.checkpoint, &meta);
-    // The method from the header, with the encoder it was trained with.
-    inputs = policy_inputs_of(meta, cfg.checkpoint, cfg.encoder.checkpoint, cfg.vision,
-                              cfg.objects, ctx);
-  }
+  LoadedPolicy policy =
+      load_any_policy(cfg.checkpoint, cfg.encoder.checkpoint, cfg.vision, cfg.objects, ctx);
+  PolicyInputs& inputs = policy.inputs;
   const PolicyMethod method = inputs.method;
   const VisionConfig& vision = inputs.vision;
   nn::PointNet2Encoder& encoder = inputs.encoder;
@@ -317,16 +297,8 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
         make_policy_env(method, env_cfg, vision, encoder, encoder_path, "config.env");
     learn::VecEnv& env = penv.env();
     const auto spec = env.spec();
-    const int actor_dim = student ? student->proprio_dim() : penv.input->dim();
-    const int trained_dim = student ? meta.value("proprio_dim", -1) : meta.value("actor_dim", -1);
-    if (actor_dim != trained_dim || spec.critic_dim != meta.value("critic_dim", -1))
-      throw RunError("checkpoint " + cfg.checkpoint + " was trained on actor " +
-                     meta.value("actor_layout", std::string("?")) + " (" +
-                     std::to_string(meta.value("actor_dim", -1)) + "), this env gives " +
-                     spec.actor_layout + " (" + std::to_string(actor_dim) + ")");
-    const eval::ActFn act = student
-                                ? eval::student_actions(student, inputs.vision.rig.target)
-                                : eval::actor_critic_actions(model, *penv.input);
+    policy.check(penv);
+    const eval::ActFn act = policy.actions(penv);
     // Frames: the viewer is built once per object (its mesh) and only when frames are wanted.
     std::unique_ptr<SimViewer> viewer;
     const int video_trials = std::min(cfg.video_trials, spec.num_envs);

@@ -20,6 +20,13 @@ void JobRegistry::add_kind(JobKind kind) {
   kinds_.emplace(kind.name, std::move(kind));
 }
 
+void JobRegistry::set_control(const std::string& name,
+                              std::function<json(const json& body)> control) {
+  auto it = kinds_.find(name);
+  if (it == kinds_.end()) throw std::logic_error("set_control: no job kind " + name);
+  it->second.control = std::move(control);
+}
+
 const JobKind* JobRegistry::find(const std::string& name) const {
   auto it = kinds_.find(name);
   return it == kinds_.end() ? nullptr : &it->second;

@@ -23,6 +23,10 @@ struct JobKind {
   std::function<json(const json& config)> resolve;
   /// Runs the job on a resolved config. Throws RunError (or anything) on failure.
   std::function<void(const json& config, RunContext& ctx)> run;
+  /// Kinds that take commands while they run (an interactive session): validates one control
+  /// body and returns it normalised; throws ConfigError naming the member. Null: no controls
+  /// (POST /api/jobs/{id}/controls answers 409).
+  std::function<json(const json& body)> control;
 };
 
 /// What one job may use; 0 = nothing of its own (the server's maximum applies). The server
@@ -69,6 +73,9 @@ class JobRegistry {
     add_kind(std::move(k));
   }
   void add_kind(JobKind kind);
+  /// Lets an added kind take controls (JobKind::control). Throws std::logic_error for an
+  /// unknown kind.
+  void set_control(const std::string& name, std::function<json(const json& body)> control);
 
   const JobKind* find(const std::string& name) const;
   std::vector<std::string> names() const;

@@ -31,6 +31,8 @@ learn::VecEnvSpec SimVecEnv::spec() const { return pool_spec(pool_); }
 
 learn::VecStep SimVecEnv::reset() { return to_vec_step(pool_.reset()); }
 
+learn::VecStep SimVecEnv::observe() { return to_vec_step(pool_.observe()); }
+
 learn::VecStep SimVecEnv::step(const torch::Tensor& actions) {
   return to_vec_step(pool_.step(actions));
 }

@@ -25,6 +25,8 @@ class SimVecEnv : public learn::VecEnv {
 
   learn::VecEnvSpec spec() const override;
   learn::VecStep reset() override;
+  /// The current state's observations without stepping (EnvPool::observe).
+  learn::VecStep observe();
   learn::VecStep step(const torch::Tensor& actions) override;
 
   EnvPool& pool() { return pool_; }

@@ -52,6 +52,12 @@ learn::VecStep VisionVecEnv::reset() {
   return finish(std::move(s), sw.seconds());
 }
 
+learn::VecStep VisionVecEnv::observe() {
+  Stopwatch sw;
+  PoolStep s = pool_.observe();
+  return finish(std::move(s), sw.seconds());
+}
+
 learn::VecStep VisionVecEnv::step(const torch::Tensor& actions) {
   Stopwatch sw;
   PoolStep s = pool_.step(actions);

@@ -69,18 +69,22 @@ std::unique_ptr<SimViewer> SimViewer::create(const ReorientTask& task,
     ctx.log(std::string("warning: frames disabled, no renderer (EGL unavailable?): ") + e.what());
     return nullptr;
   }
-  const Eigen::Vector3f target = impl->p_ref.cast<float>();
-  const Eigen::Vector3f eye =
-      target + Eigen::Vector3f(float(config.offset[0]), float(config.offset[1]),
-                               float(config.offset[2]));
-  impl->camera = render::Camera::look_at(
-      render::Intrinsics::from_fov(config.width, config.height, config.fov_y_deg), eye, target);
-  impl->camera.near_m = 0.02f;
-  impl->camera.far_m = 10.f;
   std::unique_ptr<SimViewer> v(new SimViewer());
   v->description_ = "EGL " + impl->gl->platform() + ": " + impl->gl->renderer();
   v->impl_ = std::move(impl);
+  v->set_offset(config.offset);
   return v;
+}
+
+void SimViewer::set_offset(const std::array<double, 3>& offset) {
+  const SimViewerConfig& c = impl_->config;
+  const Eigen::Vector3f target = impl_->p_ref.cast<float>();
+  const Eigen::Vector3f eye =
+      target + Eigen::Vector3f(float(offset[0]), float(offset[1]), float(offset[2]));
+  impl_->camera = render::Camera::look_at(
+      render::Intrinsics::from_fov(c.width, c.height, c.fov_y_deg), eye, target);
+  impl_->camera.near_m = 0.02f;
+  impl_->camera.far_m = 10.f;
 }
 
 SimViewer::~SimViewer() = default;

@@ -67,6 +67,8 @@ class SimViewer {
   cv::Mat render(const EnvData& env);
   /// render() encoded per config.format as a kFrame snapshot.
   Snapshot snapshot(const EnvData& env, const std::string& name, std::int64_t step);
+  /// Moves the camera to `offset` from p_ref (world, m), still looking at p_ref.
+  void set_offset(const std::array<double, 3>& offset);
   /// render() written as a PNG file (atomically; parent folders created).
   void write_png(const EnvData& env, const std::filesystem::path& path);
 

@@ -182,6 +182,24 @@ PoolStep EnvPool::reset() {
   return out;
 }
 
+PoolStep EnvPool::observe() {
+  PoolStep out = allocate();
+  float* actor = out.actor_obs.data_ptr<float>();
+  float* critic = out.critic_obs.data_ptr<float>();
+  const int da = actor_layout_->size(), dc = critic_layout().size();
+  std::function<void(int)> body = [&](int i) {
+    Stopwatch sw;
+    ObsParts parts;
+    envs_[i]->observe(*task_, &parts, false);
+    write_observation(critic_layout(), parts, critic + std::int64_t(i) * dc);
+    envs_[i]->add_actor_noise(*task_, &parts);  // draws the per-step noise, as a step does
+    write_observation(*actor_layout_, parts, actor + std::int64_t(i) * da);
+    slots_[i].obs_s += sw.seconds();
+  };
+  parallel_for(body);
+  return out;
+}
+
 PoolStep EnvPool::step(const torch::Tensor& actions) {
   const int n = num_envs(), na = num_actions();
   if (actions.dim() != 2 || actions.size(0) != n || actions.size(1) != na ||

@@ -99,6 +99,9 @@ class EnvPool {
   /// Resets every env (a new episode from its current random stream) and returns the first
   /// observations (reward 0, no flags).
   PoolStep reset();
+  /// The observations of every env's current state without stepping (reward 0, no flags): what
+  /// a caller that changed an env between steps (EnvData::set_goal) gives its policy next.
+  PoolStep observe();
   /// One policy step of every env; see the file comment for shapes.
   PoolStep step(const torch::Tensor& actions);
 
@@ -123,7 +126,6 @@ class EnvPool {
   struct Slot;  // per-env bookkeeping
   void parallel_for(const std::function<void(int)>& body);
   void worker_loop();
-  void observe_env(int i, float* actor, float* critic);
   bool observation_finite(const float* critic) const;
   void rebuild(int i);
   PoolStep allocate() const;

@@ -5,8 +5,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <opencv2/imgcodecs.hpp>
 
+#include "engine/jobs/interactive_session.h"
 #include "engine/jobs/registry.h"
 #include "engine/jobs/sim_vec_env.h"
 #include "tests/memory_context.h"
@@ -198,6 +200,197 @@ TEST(SimVecEnv, SpecAndStepsThroughTheVecEnvInterface) {
     EXPECT_DOUBLE_EQ(back.rot_dist, e.rot_dist);
     EXPECT_DOUBLE_EQ(back.consecutive_successes, e.consecutive_successes);
   }
+}
+
+}  // namespace
+}  // namespace reorient
+
+// --- sim.interactive (engine/jobs/interactive_session.h) --------------------------------------
+
+namespace reorient {
+namespace {
+
+TEST(InteractiveControl, ParsesAndNormalisesEveryAction) {
+  using A = SessionControl::Action;
+  const SessionControl q = parse_session_control(
+      {{"action", "set_goal"}, {"quaternion", {0.0, 0.0, 0.0, 2.0}}});  // norm 2: normalised
+  EXPECT_EQ(q.action, A::kSetGoal);
+  EXPECT_EQ(q.goal, SessionControl::Goal::kQuaternion);
+  EXPECT_EQ(q.to_json(), json({{"action", "set_goal"},
+                               {"quaternion", {0.0, 0.0, 0.0, 1.0}},
+                               {"relative", false}}));
+  const SessionControl aa = parse_session_control(
+      {{"action", "set_goal"}, {"axis", {0, 0, 3}}, {"angle", -0.3}, {"relative", true}});
+  EXPECT_EQ(aa.to_json(), json({{"action", "set_goal"},
+                                {"axis", {0.0, 0.0, 1.0}},
+                                {"angle", -0.3},
+                                {"relative", true}}));
+  EXPECT_EQ(parse_session_control({{"action", "set_goal"}, {"random", true}}).to_json(),
+            json({{"action", "set_goal"}, {"random", true}}));
+  EXPECT_EQ(parse_session_control({{"action", "step"}}).steps, 1);
+  EXPECT_EQ(parse_session_control({{"action", "step"}, {"steps", 7}}).to_json(),
+            json({{"action", "step"}, {"steps", 7}}));
+  EXPECT_EQ(parse_session_control({{"action", "speed"}, {"factor", 0.5}}).factor, 0.5);
+  EXPECT_EQ(parse_session_control({{"action", "view"}, {"name", "top"}}).view, SessionView::kTop);
+  for (const char* a : {"reset", "pause", "resume"})
+    EXPECT_EQ(parse_session_control({{"action", a}}).to_json(), json({{"action", a}}));
+  // The kind's control parser is this one.
+  const JobKind* kind = builtin_registry().find("sim.interactive");
+  ASSERT_NE(kind, nullptr);
+  ASSERT_TRUE(kind->control);
+  EXPECT_EQ(kind->control({{"action", "pause"}}), json({{"action", "pause"}}));
+  EXPECT_FALSE(builtin_registry().find("sim.rollout")->control) << "only sessions take controls";
+}
+
+TEST(InteractiveControl, BadBodiesNameTheMember) {
+  const std::vector<std::pair<json, std::string>> bad = {
+      {json::array({1, 2}), ""},
+      {json::object(), "action"},
+      {{{"action", 3}}, "action"},
+      {{{"action", "jump"}}, "action"},
+      {{{"action", "pause"}, {"steps", 2}}, "steps"},
+      {{{"action", "set_goal"}}, "action"},
+      {{{"action", "set_goal"}, {"quaternion", {1, 0, 0, 0}}, {"random", true}}, "quaternion"},
+      {{{"action", "set_goal"}, {"quaternion", {0, 0, 0, 0}}}, "quaternion"},
+      {{{"action", "set_goal"}, {"quaternion", {3, 0, 0, 0}}}, "quaternion"},
+      {{{"action", "set_goal"}, {"quaternion", {1, 0, 0}}}, "quaternion"},
+      {{{"action", "set_goal"}, {"quaternion", {1, "x", 0, 0}}}, "quaternion"},
+      {{{"action", "set_goal"}, {"axis", {0, 0, 0}}, {"angle", 1}}, "axis"},
+      {{{"action", "set_goal"}, {"axis", {0, 0, 1}}}, "angle"},
+      {{{"action", "set_goal"}, {"angle", 1}}, "axis"},
+      {{{"action", "set_goal"}, {"axis", {0, 0, 1}}, {"angle", 20}}, "angle"},
+      {{{"action", "set_goal"}, {"random", false}}, "random"},
+      {{{"action", "set_goal"}, {"random", true}, {"relative", true}}, "relative"},
+      {{{"action", "set_goal"}, {"random", true}, {"colour", "red"}}, "colour"},
+      {{{"action", "step"}, {"steps", 0}}, "steps"},
+      {{{"action", "step"}, {"steps", 1.5}}, "steps"},
+      {{{"action", "speed"}}, "factor"},
+      {{{"action", "speed"}, {"factor", 100}}, "factor"},
+      {{{"action", "view"}, {"name", "under"}}, "name"},
+  };
+  for (const auto& [body, field] : bad) {
+    try {
+      parse_session_control(body);
+      ADD_FAILURE() << "accepted " << body.dump();
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.field(), field) << body.dump() << ": " << e.what();
+    }
+  }
+}
+
+/// A session of the shipped small teacher on its own task (goals 0.2-0.4 rad about z).
+InteractiveConfig teacher_session() {
+  InteractiveConfig c;
+  c.checkpoint = std::string(REORIENT_SOURCE_DIR) + "/models/policy_teacher_small/policy_best.pt";
+  c.task.object_reset_rotation = ResetRotation::kIdentity;
+  c.task.goal_sampling = GoalSampling::kRelative;
+  c.task.goal_axis = GoalAxis::kZ;
+  c.task.goal_angle = {0.2, 0.4};
+  c.cloud_rate = 0;
+  c.viewer.width = 96;
+  c.viewer.height = 72;
+  return c;
+}
+
+SessionControl control(const json& body) { return parse_session_control(body); }
+
+TEST(InteractiveSession, AGoalSetByHandIsReachedReportedOnceAndKept) {
+  MemoryContext ctx;
+  InteractiveSession s(teacher_session(), ctx);
+  for (int i = 0; i < 30; ++i) s.tick();  // let the cube settle in the palm
+  s.apply(control({{"action", "set_goal"}, {"axis", {0, 0, 1}}, {"angle", 0.3}, {"relative", true}}));
+  EXPECT_NEAR(s.rot_dist(), 0.3, 1e-6) << "relative: from the object's orientation now";
+  const so3::Quat goal = s.goal();
+  const long before = s.successes();  // the task's own first goal may be reached while settling
+  int reached = -1;
+  for (int t = 0; t < 400 && reached < 0; ++t) {
+    const TickResult r = s.tick();
+    ASSERT_FALSE(r.dropped) << "tick " << t;
+    if (r.success) reached = t;
+  }
+  ASSERT_GE(reached, 0) << "the teacher reaches a 0.3 rad turn about the palm normal";
+  EXPECT_EQ(s.successes(), before + 1);
+  EXPECT_LT(s.goal().angularDistance(goal), 1e-12) << "the user's goal stays after a success";
+  for (int t = 0; t < 30; ++t) ASSERT_FALSE(s.tick().dropped) << "tick " << t;
+  EXPECT_EQ(s.successes(), before + 1) << "one success per goal";
+  EXPECT_LT(s.goal().angularDistance(goal), 1e-12);
+}
+
+TEST(InteractiveSession, PauseStepResumeResetAndViews) {
+  MemoryContext ctx;
+  InteractiveConfig cfg = teacher_session();
+  cfg.start_paused = true;
+  InteractiveSession s(cfg, ctx);
+  EXPECT_FALSE(s.tick().stepped);
+  s.apply(control({{"action", "step"}, {"steps", 3}}));
+  for (int i = 0; i < 5; ++i) s.tick();
+  EXPECT_EQ(s.ticks(), 3);
+  s.apply(control({{"action", "resume"}}));
+  EXPECT_TRUE(s.tick().stepped);
+  s.apply(control({{"action", "pause"}}));
+  EXPECT_FALSE(s.tick().stepped);
+  EXPECT_EQ(s.ticks(), 4);
+  const so3::Quat g(Eigen::AngleAxisd(2.0, Eigen::Vector3d::UnitX()));
+  const auto w = so3::to_wxyz(g);
+  s.apply(control({{"action", "set_goal"}, {"quaternion", {w[0], w[1], w[2], w[3]}}}));
+  EXPECT_LT(s.goal().angularDistance(g), 1e-9);
+  s.apply(control({{"action", "reset"}}));
+  EXPECT_LT(s.goal().angularDistance(g), 1e-9) << "a reset keeps the user's goal";
+  s.apply(control({{"action", "speed"}, {"factor", 2.5}}));
+  EXPECT_EQ(s.speed(), 2.5);
+  // A random goal is the task's: 0.2-0.4 rad about z from the object.
+  s.apply(control({{"action", "set_goal"}, {"random", true}}));
+  EXPECT_GE(s.rot_dist(), 0.2 - 1e-9);
+  EXPECT_LE(s.rot_dist(), 0.4 + 1e-9);
+  // Views move the camera.
+  auto f1 = s.frame(0);
+  if (!f1) GTEST_SKIP() << "no EGL on this machine";
+  s.apply(control({{"action", "view"}, {"name", "top"}}));
+  auto f2 = s.frame(0);
+  ASSERT_TRUE(f2);
+  EXPECT_NE(f1->bytes, f2->bytes);
+  EXPECT_EQ(f1->name, "live");
+  EXPECT_EQ(f1->mime, "image/jpeg");
+}
+
+TEST(InteractiveSession, TheRealTimeLoopAppliesControlsAndReportsWhatItShows) {
+  MemoryContext ctx;
+  InteractiveConfig cfg = teacher_session();
+  cfg.max_duration_s = 1.5;
+  cfg.cloud_rate = 4;
+  int calls = 0;
+  ctx.controls = [&](test::MemoryContext&) {
+    if (++calls != 5) return std::vector<json>{};
+    return std::vector<json>{
+        {{"id", 11},
+         {"control", {{"action", "set_goal"}, {"axis", {0, 0, 1}}, {"angle", 0.3}, {"relative", true}}}},
+        {{"id", 12}, {"control", {{"action", "jump"}}}}};
+  };
+  run_interactive(cfg, ctx);
+  const auto applied = ctx.series("control_applied");
+  ASSERT_EQ(applied.size(), 1u);
+  EXPECT_EQ(applied[0].second, 11.0);
+  EXPECT_TRUE(ctx.logged("control 12 ignored")) << "a bad control is logged, not fatal";
+  EXPECT_EQ(ctx.summary_json["controls_applied"], 1);
+  EXPECT_EQ(ctx.summary_json["controls_ignored"], 1);
+  EXPECT_GT(ctx.summary_json["ticks"].get<long>(), 0);
+  EXPECT_FALSE(ctx.series("rot_dist").empty());
+  EXPECT_FALSE(ctx.series("speed_achieved").empty());
+  bool current = false, goal = false;
+  for (const auto& sn : ctx.snapshots) {
+    current |= sn.name == "live_current";
+    goal |= sn.name == "live_goal";
+  }
+  EXPECT_TRUE(current && goal) << "the teacher's session shows the cameras' clouds too";
+  // A frame right after the control and one after the first step that follows it.
+  std::set<std::int64_t> frame_steps;
+  for (const auto& sn : ctx.snapshots)
+    if (sn.kind == Snapshot::Kind::kFrame) frame_steps.insert(sn.step);
+  if (frame_steps.empty()) GTEST_SKIP() << "no EGL on this machine";
+  const std::int64_t t = applied[0].first;
+  EXPECT_TRUE(frame_steps.count(t + 1))
+      << "the frame of the first step after the control (the new goal marker, the hand's first "
+         "reaction) is published at once";
 }
 
 }  // namespace

@@ -221,3 +221,121 @@ TEST(ServerJobs, AFailingJobKeepsItsErrorExitStatusAndLogTail) {
 
 }  // namespace
 }  // namespace reorient::testing
+
+namespace reorient::testing {
+namespace {
+
+// An interactive session (sim.interactive) through the server: the submission's answer carries
+// the control token, only its holder steers the session, bad controls are refused naming the
+// member, the job applies a control and shows it, and ended or control-less jobs refuse them.
+TEST(ServerControls, OnlyTheTokenHolderSteersALiveSessionAndEndedJobsRefuse) {
+  const fs::path d = temp_dir("controls");
+  ServerProcess server(d / "data", {"--allow-path", REORIENT_SOURCE_DIR});
+  auto c = server.client();
+  const json session = {
+      {"kind", "sim.interactive"},
+      {"config",
+       {{"checkpoint", std::string(REORIENT_SOURCE_DIR) + "/models/policy_teacher_small/policy_best.pt"},
+        {"task",
+         {{"object_reset_rotation", "identity"},
+          {"goal_sampling", "relative"},
+          {"goal_axis", "z"},
+          {"goal_angle", {0.2, 0.4}}}},
+        {"cloud_rate", 0},
+        {"frame_rate", 10},
+        {"viewer", {{"width", 96}, {"height", 72}}},
+        {"max_duration_s", 120}}}};
+  const httplib::Headers idem = {{"Idempotency-Key", "session-1"}};
+  auto r = c.Post("/api/jobs", idem, session.dump(), "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  const json answer = json::parse(r->body);
+  ASSERT_TRUE(answer.contains("control_token")) << r->body;
+  const std::string token = answer["control_token"];
+  EXPECT_EQ(token.size(), 32u);
+  const std::int64_t id = answer["id"];
+  const std::string base = "/api/jobs/" + std::to_string(id);
+  // A replay of the submission gets the same token; the job record never shows it.
+  r = c.Post("/api/jobs", idem, session.dump(), "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(json::parse(r->body).value("control_token", ""), token);
+  EXPECT_FALSE(get_json(c, base).contains("control_token"));
+  ASSERT_TRUE(wait_state(c, id, "running", 60));
+
+  auto send = [&](const std::string& body, const std::string& tok) {
+    httplib::Headers h;
+    if (!tok.empty()) h.emplace("X-Control-Token", tok);
+    return c.Post((base + "/controls").c_str(), h, body, "application/json");
+  };
+  const std::string goal =
+      R"({"action": "set_goal", "axis": [0, 0, 2], "angle": 0.3, "relative": true})";
+  r = send(goal, "");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 401) << r->body;
+  r = send(goal, std::string(32, '0'));
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 403) << r->body;
+  EXPECT_NE(r->body.find("control token"), std::string::npos) << r->body;
+  r = send("{not json", token);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400) << r->body;
+  r = send(R"({"action": "set_goal", "quaternion": [0, 0, 0, 0]})", token);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  EXPECT_EQ(json::parse(r->body).value("field", ""), "quaternion") << r->body;
+
+  r = send(goal, token);
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 202) << r->body;
+  const json sent = json::parse(r->body);
+  EXPECT_EQ(sent["job_id"], id);
+  EXPECT_EQ(sent["control"]["axis"], json({0.0, 0.0, 1.0})) << "normalised";
+  const std::int64_t cid = sent["control_id"];
+  // The job applies it: a control_applied metric carries its id, and the log says what it did.
+  EXPECT_TRUE(wait_until(
+      [&] {
+        const json m = get_json(c, base + "/metrics?name=control_applied");
+        if (!m.is_object()) return false;
+        for (const auto& row : m["metrics"])
+          if (row["value"].get<double>() == double(cid)) return true;
+        return false;
+      },
+      30));
+  EXPECT_TRUE(wait_until(
+      [&] {
+        auto lr = c.Get((base + "/log").c_str());
+        return lr && lr->body.find("goal set") != std::string::npos;
+      },
+      10));
+  // Live frames under the name "live" (when this machine has EGL).
+  auto fr = c.Get((base + "/frames/latest?name=live").c_str());
+  ASSERT_TRUE(fr);
+  if (fr->status == 200) {
+    EXPECT_EQ(fr->get_header_value("Content-Type"), "image/jpeg");
+    EXPECT_FALSE(fr->get_header_value("X-Snapshot-Step").empty());
+  }
+
+  // An ended session refuses them.
+  r = c.Post((base + "/cancel").c_str(), "", "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_TRUE(wait_state(c, id, "cancelled", 60));
+  r = send(R"({"action": "pause"})", token);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 409) << r->body;
+  EXPECT_NE(r->body.find("already ended"), std::string::npos) << r->body;
+  // A job of a kind without controls refuses them, whatever its state (the server runs
+  // one job at a time: after the session).
+  write_file_atomic(d / "cube.obj", cube_obj());
+  const auto other = submit(c, {{"kind", "assets.sample"},
+                                {"config", {{"mesh_path", (d / "cube.obj").string()}, {"num_points", 64}}}});
+  ASSERT_TRUE(wait_state(c, other, "succeeded", 60));
+  r = c.Post(("/api/jobs/" + std::to_string(other) + "/controls").c_str(),
+             {{"X-Control-Token", token}}, R"({"action": "pause"})", "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 409) << r->body;
+  EXPECT_NE(r->body.find("takes no controls"), std::string::npos) << r->body;
+
+}
+
+}  // namespace
+}  // namespace reorient::testing

@@ -246,3 +246,46 @@ TEST(EnvPool, TimersSplitThePhysicsAndObservations) {
 
 }  // namespace
 }  // namespace reorient
+
+namespace reorient {
+namespace {
+
+// observe() is what the last step returned when nothing changed, and shows a goal set between
+// steps (an interactive session's goal change reaches the policy's next action).
+TEST(EnvPool, ObserveRepeatsTheLastStepAndShowsAGoalSetBetweenSteps) {
+  EnvPoolConfig c;
+  c.num_envs = 2;
+  c.seed = 4;
+  EnvPool pool(c);
+  Rng rng(9);
+  pool.reset();
+  const PoolStep s = pool.step(random_actions(2, pool.num_actions(), rng));
+  ASSERT_TRUE(s.finished.empty());
+  const PoolStep o = pool.observe();
+  EXPECT_TRUE(torch::equal(o.actor_obs, s.actor_obs));
+  EXPECT_TRUE(torch::equal(o.critic_obs, s.critic_obs));
+  EXPECT_EQ(o.reward.abs().sum().item<float>(), 0.f);
+  EXPECT_FALSE(o.terminated.any().item<bool>());
+  EXPECT_FALSE(o.truncated.any().item<bool>());
+
+  // The goal is observed in the hand's frame: two goals set in turn are observed as far apart
+  // as they are.
+  const int k = pool.actor_layout().offset(ObsPart::kGoalQuat);
+  auto observed_goal = [&](const Eigen::Quaterniond& g) {
+    pool.env(1).set_goal(g);
+    const PoolStep o = pool.observe();
+    const auto q = o.actor_obs[1].slice(0, k, k + 4);
+    return Eigen::Quaterniond(q[0].item<float>(), q[1].item<float>(), q[2].item<float>(),
+                              q[3].item<float>());
+  };
+  const Eigen::Quaterniond g1(Eigen::AngleAxisd(1.0, Eigen::Vector3d(1, 2, 3).normalized()));
+  const Eigen::Quaterniond g2 = Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitX())) * g1;
+  const Eigen::Quaterniond q1 = observed_goal(g1), q2 = observed_goal(g2);
+  EXPECT_NEAR(q1.angularDistance(q2), g1.angularDistance(g2), 1e-4);
+  const PoolStep after = pool.observe();
+  EXPECT_TRUE(torch::equal(after.actor_obs[0], s.actor_obs[0])) << "env 0 did not change";
+  EXPECT_FALSE(torch::equal(after.actor_obs[1], s.actor_obs[1]));
+}
+
+}  // namespace
+}  // namespace reorient
