@@ -1,6 +1,10 @@
 // End-to-end tests of the job API on a real server: submit, SSE (with a forced reconnect),
 // results, idempotency, listing and deletion.
+#include <netinet/in.h>
+#include <sys/socket.h>
+
 #include <set>
+#include <thread>
 
 #include "engine/geometry/ply.h"
 #include "tests/server/server_fixture.h"
@@ -313,6 +317,42 @@ TEST(ServerControls, OnlyTheTokenHolderSteersALiveSessionAndEndedJobsRefuse) {
   if (fr->status == 200) {
     EXPECT_EQ(fr->get_header_value("Content-Type"), "image/jpeg");
     EXPECT_FALSE(fr->get_header_value("X-Snapshot-Step").empty());
+  }
+
+  // A viewer that stops reading: its event stream fills its socket and stays stalled while the
+  // session goes on stepping and publishing, and the server's memory stays bounded (the events
+  // wait in the store, not in the server).
+  {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    const int small = 4096;
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<uint16_t>(server.port()));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    const std::string req = "GET " + base + "/events HTTP/1.1\r\nHost: 127.0.0.1:" +
+                            std::to_string(server.port()) + "\r\n\r\n";
+    ASSERT_EQ(::send(fd, req.data(), req.size(), MSG_NOSIGNAL), static_cast<ssize_t>(req.size()));
+    auto rss_kb = [&] {
+      const std::string st = read_file("/proc/" + std::to_string(server.pid()) + "/status");
+      const auto p = st.find("VmRSS:");
+      return p == std::string::npos ? 0L : std::stol(st.substr(p + 6));
+    };
+    auto last_tick = [&] {
+      const json j = get_json(c, base);
+      for (const auto& m : j["metrics"])
+        if (m["name"] == "rot_dist") return m["last_step"].get<long>();
+      return -1L;
+    };
+    const long rss0 = rss_kb(), tick0 = last_tick();
+    std::this_thread::sleep_for(std::chrono::seconds(4));  // ~40 frames, ~300 metric rows
+    const long rss1 = rss_kb(), tick1 = last_tick();
+    EXPECT_GT(tick1, tick0) << "the session kept stepping beside the stalled viewer";
+    EXPECT_LT(rss1 - rss0, 16 * 1024) << "server RSS grew from " << rss0 << " to " << rss1 << " kB";
+    auto fr2 = c.Get((base + "/frames/latest?name=live").c_str());
+    ASSERT_TRUE(fr2) << "the server still answers";
+    ::close(fd);
   }
 
   // An ended session refuses them.
