@@ -48,7 +48,7 @@ TEST(Clients, PythonExampleRunsAJobAndFetchesItsResults) {
 TEST(Clients, PythonClientCoversTheApi) {
   if (!have_python()) GTEST_SKIP() << "python3 is not installed";
   const fs::path d = temp_dir("py_client");
-  ServerProcess server(d / "data", {"--grace", "2"});
+  ServerProcess server(d / "data", {"--grace", "2", "--allow-path", REORIENT_SOURCE_DIR});
   const Outcome r =
       run("python3 " + std::string(REORIENT_SOURCE_DIR) + "/tests/server/python_client_check.py " +
           REORIENT_SOURCE_DIR + " " + server.url() + " " + d.string());

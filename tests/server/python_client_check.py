@@ -85,4 +85,27 @@ try:
     raise AssertionError("a deleted job is still there")
 except ApiError as e:
     assert e.status == 404
+
+# An interactive session: its control token steers it; a bad control names the member.
+session = {"kind": "sim.interactive",
+           "config": {"checkpoint": os.path.join(source_dir, "models", "policy_teacher_small",
+                                                  "policy_best.pt"),
+                      "cloud_rate": 0, "frame_rate": 5, "max_duration_s": 60,
+                      "viewer": {"width": 64, "height": 48}}}
+s_id, token = c.start_session(session)
+assert len(token) == 32, token
+sent = c.control(s_id, token, action="set_goal", axis=[0, 0, 1], angle=0.3, relative=True)
+assert sent["control"]["relative"] is True and sent["job_id"] == s_id, sent
+try:
+    c.control(s_id, token, action="speed", factor=100)
+    raise AssertionError("a speed of 100 was accepted")
+except ApiError as e:
+    assert e.status == 422 and e.field == "factor", e
+try:
+    c.control(s_id, "0" * 32, action="pause")
+    raise AssertionError("a foreign token was accepted")
+except ApiError as e:
+    assert e.status == 403, e
+c.cancel(s_id)
+assert c.wait(s_id, timeout=60)["state"] == "cancelled"
 print("ok")

@@ -146,6 +146,20 @@ class Client:
         headers = {"Idempotency-Key": idempotency_key} if idempotency_key else None
         return self.request("POST", "/api/jobs", spec, headers)["id"]
 
+    def start_session(self, spec, idempotency_key=None):
+        """Submits an interactive session (kind sim.interactive); returns (job id, control
+        token). Only the token's holder may send the session controls."""
+        headers = {"Idempotency-Key": idempotency_key} if idempotency_key else None
+        answer = self.request("POST", "/api/jobs", spec, headers)
+        return answer["id"], answer["control_token"]
+
+    def control(self, job_id, control_token, **body):
+        """Sends a session one control, e.g. control(7, token, action="set_goal",
+        axis=[0, 0, 1], angle=0.3, relative=True); returns {"control_id", "job_id",
+        "control"} (the control as the server normalised it)."""
+        return self.request("POST", "/api/jobs/%d/controls" % job_id, body,
+                            {"X-Control-Token": control_token})
+
     def jobs(self, state=None, kind=None, limit=100, offset=0):
         return self.request("GET", "/api/jobs" + self._query(state=state, kind=kind,
                                                               limit=limit, offset=offset))
