@@ -109,7 +109,9 @@ paths:
         path), its file fields are checked against the allowed folders (403 naming the field
         and the folders), resolved (defaults filled in) and queued. With an `Idempotency-Key`, repeating the request with the same
         body (compared as canonical JSON) returns the same job with 200; the same key with
-        another body is 422.
+        another body is 422. A kind that takes controls (`sim.interactive`) answers with the
+        job's `control_token`, here only (and in a replay of the same Idempotency-Key): GET
+        never returns it.
       operationId: submitJob
       parameters:
         - name: Idempotency-Key
@@ -384,6 +386,11 @@ paths:
       responses:
         '200':
           description: The frame; ETag is its snapshot id
+          headers:
+            ETag: {schema: {type: string}, description: 'the snapshot id, quoted ("42")'}
+            X-Snapshot-Id: {schema: {type: integer}}
+            X-Snapshot-Step: {schema: {type: integer}, description: the step the frame shows}
+            X-Snapshot-Name: {schema: {type: string}}
           content:
             image/png:
               schema: {type: string, format: binary}
@@ -392,6 +399,46 @@ paths:
         '304':
           description: Still the same frame
         '404': {$ref: '#/components/responses/Problem'}
+  /api/jobs/{id}/controls:
+    parameters:
+      - $ref: '#/components/parameters/JobId'
+    post:
+      summary: Steer a live session (sim.interactive) with a control
+      description: |
+        The body is one control (see Control). It is queued for the session's next tick; the
+        answer gives its id, and the session's `control_applied` metric (step = the tick at
+        which it was applied, value = the id) tells when it was applied. Only the holder of
+        the job's control token (the submission's `control_token`) may send controls, in
+        `X-Control-Token` (besides the server's bearer token when it has one). Unknown fields,
+        set_goal with none or several of quaternion | axis + angle | random, a quaternion whose
+        norm is outside [0.5, 2] or not finite, a zero axis and values out of range are 422,
+        `field` naming the member (as an invalid job spec); a body that is not JSON is 400.
+        `step` pauses the session and takes that many steps. A job whose kind takes no
+        controls, or that already ended, is 409.
+      operationId: sendControl
+      parameters:
+        - name: X-Control-Token
+          in: header
+          required: true
+          description: the job's control token (missing 401, wrong 403)
+          schema: {type: string, example: 0f3c9a1b5d7e2f4a6b8c0d1e2f3a4b5c}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/Control'}
+      responses:
+        '202':
+          description: Queued for the session's next tick
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/ControlAccepted'}
+        '400': {$ref: '#/components/responses/Problem'}
+        '401': {$ref: '#/components/responses/Problem'}
+        '403': {$ref: '#/components/responses/Problem'}
+        '404': {$ref: '#/components/responses/Problem'}
+        '409': {$ref: '#/components/responses/Problem'}
+        '422': {$ref: '#/components/responses/Problem'}
   /:
     get:
       summary: The dashboard (web/dist/index.html, or a small embedded page when not built)
@@ -488,6 +535,10 @@ components:
         state: {$ref: '#/components/schemas/State'}
         url: {type: string}
         created: {type: boolean, description: false when an Idempotency-Key matched}
+        control_token:
+          type: string
+          pattern: '^[0-9a-f]{32}$'
+          description: 'a kind that takes controls (sim.interactive): the token of POST /api/jobs/{id}/controls, given only here'
     Transition:
       type: object
       properties:
@@ -572,6 +623,94 @@ components:
         cancel_requested?, resume_from?, time}; snapshot (a Snapshot + time); artifact {path,
         size, time}; log {line, time}.
       type: object
+    Control:
+      description: |
+        One control of a live session; `action` tells which. set_goal takes exactly one of
+        quaternion [w, x, y, z] (world frame; normalised), axis [x, y, z] (world frame;
+        normalised) + angle (rad), or random (a goal from the task's distribution); with
+        `relative` true the rotation is applied to the object's current orientation. reset
+        starts a new episode (the goal kept); step takes 1..600 steps while paused; speed sets
+        the real-time factor; view the viewer's camera.
+      oneOf:
+        - $ref: '#/components/schemas/SetGoalQuaternion'
+        - $ref: '#/components/schemas/SetGoalAxisAngle'
+        - $ref: '#/components/schemas/SetGoalRandom'
+        - $ref: '#/components/schemas/SessionAction'
+        - $ref: '#/components/schemas/StepControl'
+        - $ref: '#/components/schemas/SpeedControl'
+        - $ref: '#/components/schemas/ViewControl'
+    SetGoalQuaternion:
+      type: object
+      required: [action, quaternion]
+      additionalProperties: false
+      properties:
+        action: {type: string, enum: [set_goal]}
+        quaternion:
+          type: array
+          items: {type: number}
+          minItems: 4
+          maxItems: 4
+          description: '[w, x, y, z], norm in [0.5, 2]'
+          example: [0.988771, 0, 0, 0.149438]
+        relative: {type: boolean, default: false}
+    SetGoalAxisAngle:
+      type: object
+      required: [action, axis, angle]
+      additionalProperties: false
+      properties:
+        action: {type: string, enum: [set_goal]}
+        axis:
+          type: array
+          items: {type: number}
+          minItems: 3
+          maxItems: 3
+          description: '[x, y, z], not zero'
+          example: [0, 0, 1]
+        angle: {type: number, description: radians, example: 0.3}
+        relative: {type: boolean, default: false}
+    SetGoalRandom:
+      type: object
+      required: [action, random]
+      additionalProperties: false
+      properties:
+        action: {type: string, enum: [set_goal]}
+        random: {type: boolean, enum: [true]}
+        relative: {type: boolean, default: false}
+    SessionAction:
+      type: object
+      required: [action]
+      additionalProperties: false
+      properties:
+        action: {type: string, enum: [reset, pause, resume]}
+    StepControl:
+      type: object
+      required: [action, steps]
+      additionalProperties: false
+      properties:
+        action: {type: string, enum: [step]}
+        steps: {type: integer, minimum: 1, maximum: 600}
+    SpeedControl:
+      type: object
+      required: [action, factor]
+      additionalProperties: false
+      properties:
+        action: {type: string, enum: [speed]}
+        factor: {type: number, minimum: 0.05, maximum: 8}
+    ViewControl:
+      type: object
+      required: [action, name]
+      additionalProperties: false
+      properties:
+        action: {type: string, enum: [view]}
+        name: {type: string, enum: [oblique, front, side, top]}
+    ControlAccepted:
+      type: object
+      description: '`control`: the body, normalised (the quaternion and the axis unit, `relative` of set_goal filled in)'
+      required: [control_id, job_id, control]
+      properties:
+        control_id: {type: integer, description: 'the value of the control_applied metric once applied'}
+        job_id: {type: integer}
+        control: {$ref: '#/components/schemas/Control'}
     Artifact:
       type: object
       properties:

@@ -1,9 +1,11 @@
 // The contract between the dashboard's client, api/openapi.yaml and the mock server. It fails
 // when one of the three drifts from the others:
 //   - every endpoint web/src/api.js declares (ENDPOINTS) exists in the document with that
-//     method and operationId, its path and query parameters are declared there, and every
+//     method and operationId, its path and query parameters and the request headers it sends
+//     are declared there, the response headers it reads are the 2xx answer's, and every
 //     response field the client reads is in the response's schema (likewise the error fields
 //     ApiError reads, the event fields web/src/events.js EVENT_READS lists, the job states);
+//   - the control bodies the live session panel builds (web/src/lib/session.js) are Controls;
 //   - web/src builds no API path by hand (everything goes through apiPath and the table);
 //   - the mock server's answers to those endpoints validate against the schemas (types, enums,
 //     required fields, no undocumented fields) and carry every field the client reads.
@@ -16,6 +18,7 @@ import { createRequire } from 'node:module';
 import { fileURLToPath } from 'node:url';
 import { ENDPOINTS, PROBLEM_READS, apiPath } from '../../web/src/api.js';
 import { EVENT_READS, EVENT_TYPES } from '../../web/src/events.js';
+import { axisAngleControl, quaternionControl, speedControl, stepControl, viewControl } from '../../web/src/lib/session.js';
 import {
   KNOWN_STATES, RESUMABLE_STATES, TERMINAL_STATES, normalizeArtifacts, normalizeJob, normalizeJobList, normalizeMetrics,
   normalizePresets, normalizeSnapshotList,
@@ -126,6 +129,14 @@ test('every endpoint the client declares is in api/openapi.yaml, with its parame
     for (const q of ep.query ?? []) {
       assert.ok(params.some((x) => x.in === 'query' && x.name === q), `${name}: query parameter ${q} is not in openapi.yaml`);
     }
+    for (const hd of ep.headers ?? []) {
+      assert.ok(params.some((x) => x.in === 'header' && x.name === hd), `${name}: request header ${hd} is not in openapi.yaml`);
+    }
+    for (const hd of ep.readHeaders ?? []) {
+      const ok = Object.entries(op.responses ?? {}).filter(([code]) => /^2\d\d$/.test(code))
+        .some(([, r]) => Object.keys(r.headers ?? {}).some((k) => k.toLowerCase() === hd.toLowerCase()));
+      assert.ok(ok, `${name}: the client reads the response header ${hd}, which no 2xx answer of openapi.yaml declares`);
+    }
   }
 });
 
@@ -191,6 +202,16 @@ const typeOf = (v) => (v === null ? 'null' : Array.isArray(v) ? 'array' : Number
 function validate(schema, value, at, errors) {
   const s = flat(schema);
   if (!s) return errors;
+  if (s.oneOf) {
+    const fits = s.oneOf.map((part) => validate(part, value, at, []));
+    const n = fits.filter((e) => e.length === 0).length;
+    if (n !== 1) {
+      errors.push(n === 0
+        ? `${at || 'the value'}: matches none of oneOf (${fits.map((e) => e[0]).join(' | ')})`
+        : `${at || 'the value'}: matches ${n} parts of oneOf`);
+    }
+    return errors;
+  }
   if (value === null) {
     if (!s.nullable && s.type) errors.push(`${at}: null, but not nullable`);
     return errors;
@@ -202,6 +223,11 @@ function validate(schema, value, at, errors) {
   }
   if (s.enum && !s.enum.includes(value)) errors.push(`${at}: ${JSON.stringify(value)} is not one of ${s.enum.join(', ')}`);
   if (t === 'array' && s.items) value.forEach((x, i) => validate(s.items, x, `${at}[${i}]`, errors));
+  if (t === 'array' && typeof s.minItems === 'number' && value.length < s.minItems) errors.push(`${at}: ${value.length} items, at least ${s.minItems}`);
+  if (t === 'array' && typeof s.maxItems === 'number' && value.length > s.maxItems) errors.push(`${at}: ${value.length} items, at most ${s.maxItems}`);
+  if (typeof value === 'number' && typeof s.minimum === 'number' && value < s.minimum) errors.push(`${at}: ${value} < ${s.minimum}`);
+  if (typeof value === 'number' && typeof s.maximum === 'number' && value > s.maximum) errors.push(`${at}: ${value} > ${s.maximum}`);
+  if (typeof value === 'string' && s.pattern && !new RegExp(s.pattern).test(value)) errors.push(`${at}: ${JSON.stringify(value)} does not match ${s.pattern}`);
   if (t === 'object') {
     for (const r of s.required ?? []) if (!(r in value)) errors.push(`${at}: required ${r} is missing`);
     if (s.properties) {
@@ -223,21 +249,28 @@ function has(value, stepsLeft) {
 }
 
 let mock;
-const seen = {}; // operationId -> {status, type, body}
+let session; // the live session's submission answer
+const seen = {}; // operationId -> {status, type, headers, body}
 
-async function call(name, params = {}, opts = {}) {
+/** A raw request to the mock: {status, type, headers, body}. */
+async function send(name, params = {}, opts = {}) {
   const ep = ENDPOINTS[name];
   const res = await fetch(new URL(apiPath(name, params, opts.query ?? {}), mock.url), {
     method: ep.method,
-    headers: opts.body ? { 'Content-Type': 'application/json' } : {},
-    body: opts.body ? JSON.stringify(opts.body) : undefined,
+    headers: { ...(opts.body !== undefined ? { 'Content-Type': 'application/json' } : {}), ...(opts.headers ?? {}) },
+    body: opts.body !== undefined ? JSON.stringify(opts.body) : undefined,
     signal: AbortSignal.timeout(5000),
   });
   const type = res.headers.get('Content-Type') ?? '';
   const body = type.includes('json') ? await res.json() : Buffer.from(await res.arrayBuffer());
-  assert.ok(res.ok, `${name}: ${res.status} ${type.includes('json') ? JSON.stringify(body) : ''}`);
-  seen[name] = { status: res.status, type, body };
-  return body;
+  return { status: res.status, ok: res.ok, type, headers: res.headers, body };
+}
+
+async function call(name, params = {}, opts = {}) {
+  const r = await send(name, params, opts);
+  assert.ok(r.ok, `${name}: ${r.status} ${r.type.includes('json') ? JSON.stringify(r.body) : ''}`);
+  seen[name] = { status: r.status, type: r.type, headers: r.headers, body: r.body };
+  return r.body;
 }
 
 async function waitFor(id, pred, what) {
@@ -264,6 +297,10 @@ before(async () => {
   const doneJob = await waitFor(done.id, (j) => j.state === 'succeeded', 'succeeded');
   await waitFor(gone.id, (j) => j.state === 'succeeded', 'succeeded');
   await call('deleteJob', { id: gone.id });
+  // a live session (the last submission: its answer carries the control token) and a control
+  session = await call('submitJob', {}, { body: { kind: 'sim.interactive', name: 'contract session', config: { frame_rate: 10, cloud_rate: 1 } } });
+  await waitFor(session.id, (j) => j.state === 'running', 'ran');
+  await call('sendControl', { id: session.id }, { headers: { 'X-Control-Token': session.control_token }, body: { action: 'set_goal', axis: [0, 0, 2], angle: 0.3, relative: true } });
   const id = doneJob.id;
   await call('getVersion');
   await call('listKinds');
@@ -278,6 +315,16 @@ before(async () => {
   await call('getCloud', { id, sid: snaps.snapshots.find((s) => s.kind === 'cloud').sid });
   await call('getLatestFrame', { id });
   await call('streamEvents', { id }); // the job is over: the stream sends its events and ends
+  // the session's live frame, then the same one again: 304
+  let liveFrame;
+  for (const deadline = Date.now() + 10000; ;) {
+    liveFrame = await send('getLatestFrame', { id: session.id }, { query: { name: 'live' } });
+    if (liveFrame.status === 200 || Date.now() > deadline) break;
+    await new Promise((r) => setTimeout(r, 50));
+  }
+  assert.equal(liveFrame.status, 200, 'the session published a live frame');
+  seen.liveFrame = liveFrame;
+  seen.liveFrameAgain = await send('getLatestFrame', { id: session.id }, { query: { name: 'live' }, headers: { 'If-None-Match': liveFrame.headers.get('ETag') } });
   await call('cancelJob', { id: train.id }); // the resumed run: the last answer seen is a running job's
 });
 
@@ -300,6 +347,75 @@ test('the mock answers every declared endpoint as openapi.yaml says, with every 
     assert.deepEqual(errors, [], `${name}: the mock's answer does not match openapi.yaml`);
     for (const field of ep.reads) assert.ok(has(got.body, steps(field)), `${name}: the mock's answer has no ${field}, which the client reads`);
   }
+});
+
+test('a frame answer carries the headers the client reads; an unchanged frame is a 304', () => {
+  const { liveFrame, liveFrameAgain } = seen;
+  for (const hd of ENDPOINTS.getLatestFrame.readHeaders) assert.ok(liveFrame.headers.get(hd), `the frame answer has ${hd}`);
+  assert.match(liveFrame.headers.get('ETag'), /^"\d+"$/);
+  assert.ok(Number.isInteger(Number(liveFrame.headers.get('X-Snapshot-Step'))));
+  assert.equal(liveFrameAgain.status, 304, 'If-None-Match with the ETag shown: 304');
+  assert.ok(DOC.paths['/api/jobs/{id}/frames/latest'].get.responses['304'], 'openapi.yaml lists the 304');
+});
+
+test('the control bodies the session panel builds are Controls of openapi.yaml', () => {
+  const control = { $ref: '#/components/schemas/Control' };
+  const built = [
+    axisAngleControl({ axis: ['0', '0', '1'], angle: '0.3', relative: true }).body,
+    axisAngleControl({ axis: ['1', '0', '0'], angle: '-1.5', relative: false }).body,
+    quaternionControl({ quaternion: ['1', '0', '0', '0'] }).body,
+    stepControl('5').body,
+    speedControl('0.25').body,
+    viewControl('top').body,
+    // the panel's own: the gizmo's goals (absolute and relative), random, reset, pause, resume
+    { action: 'set_goal', quaternion: [0.988771, 0, 0, 0.149438] },
+    { action: 'set_goal', quaternion: [0.988771, 0, 0, 0.149438], relative: true },
+    { action: 'set_goal', random: true },
+    { action: 'reset' }, { action: 'pause' }, { action: 'resume' },
+  ];
+  for (const b of built) assert.deepEqual(validate(control, b, 'control', []), [], JSON.stringify(b));
+  // and what is not a Control is not
+  for (const b of [{ action: 'set_goal' }, { action: 'set_goal', random: true, quaternion: [1, 0, 0, 0] }, { action: 'step', steps: 0 },
+    { action: 'speed', factor: 9 }, { action: 'view', name: 'back' }, { action: 'pause', extra: 1 }, { action: 'jump' }]) {
+    assert.notDeepEqual(validate(control, b, 'control', []), [], `${JSON.stringify(b)} is not a Control`);
+  }
+});
+
+test('the mock\'s control answers: 202 as openapi.yaml says, each refusal a Problem with its status', async () => {
+  const op = DOC.paths['/api/jobs/{id}/controls'].post;
+  const accepted = seen.sendControl.body;
+  assert.equal(accepted.job_id, session.id);
+  assert.deepEqual(accepted.control.axis, [0, 0, 1], 'the axis comes back unit');
+  assert.equal(accepted.control.relative, true);
+  const token = { 'X-Control-Token': session.control_token };
+  const other = (await send('listJobs', {}, { query: { limit: 200 } })).body.jobs.find((j) => j.kind === 'assets.sample');
+  const cases = [
+    [422, { id: session.id }, { headers: token, body: { action: 'set_goal', quaternion: [3, 0, 0, 0] } }, 'quaternion'],
+    [422, { id: session.id }, { headers: token, body: { action: 'set_goal', axis: [0, 0, 0], angle: 1 } }, 'axis'],
+    [422, { id: session.id }, { headers: token, body: { action: 'pause', now: true } }, 'now'],
+    [422, { id: session.id }, { headers: token, body: { action: 'fly' } }, 'action'],
+    [401, { id: session.id }, { body: { action: 'pause' } }],
+    [403, { id: session.id }, { headers: { 'X-Control-Token': '0'.repeat(32) }, body: { action: 'pause' } }],
+    [404, { id: 999999 }, { headers: token, body: { action: 'pause' } }],
+    [409, { id: other.id }, { headers: token, body: { action: 'pause' } }],
+  ];
+  for (const [status, params, opts, field] of cases) {
+    const r = await send('sendControl', params, opts);
+    assert.equal(r.status, status, `${JSON.stringify(opts.body)}: ${r.status} ${JSON.stringify(r.body)}`);
+    assert.ok(op.responses[String(status)], `openapi.yaml lists ${status}`);
+    assert.equal(r.type, 'application/problem+json');
+    assert.deepEqual(validate({ $ref: '#/components/schemas/Problem' }, r.body, '', []), []);
+    if (field) assert.equal(r.body.field, field, `the 422 names ${field}: ${JSON.stringify(r.body)}`);
+  }
+  // an ended session: 409
+  await send('cancelJob', { id: session.id });
+  await waitFor(session.id, (j) => j.state === 'cancelled', 'was cancelled');
+  const ended = await send('sendControl', { id: session.id }, { headers: token, body: { action: 'pause' } });
+  assert.equal(ended.status, 409);
+  assert.match(ended.body.detail, /already ended \(cancelled\)/);
+  // GET never returns the token
+  const job = (await send('getJob', { id: session.id })).body;
+  assert.ok(!JSON.stringify(job).includes(session.control_token), 'the job document does not carry the token');
 });
 
 test('the mock\'s error answers are Problem documents', async () => {

@@ -36,7 +36,9 @@ let browser;
 
 async function startRealServer(extra = []) {
   const data = fs.mkdtempSync(path.join(os.tmpdir(), 'reorient-browser-'));
+  // from the repository's root, as `make run`: the presets' relative paths (models/...) resolve
   const child = spawn(BINARY, ['serve', '--host', '127.0.0.1', '--port', '0', '--data', data, '--web', DIST, ...extra], {
+    cwd: REPO,
     stdio: ['ignore', 'pipe', 'pipe'],
   });
   let output = '';
@@ -873,5 +875,338 @@ test('latent_distance and geodesic_distance in one chart, besides their own char
   assert.deepEqual(failed(responses), []);
   assert.deepEqual(consoleErrors, []);
   t.diagnostic(`mock server${REAL ? ' beside the real one' : ''}: combined chart ${legend.join(' | ')}; ${blue} / ${orange} line pixels; charts ${own.join(' ')}`);
+  assert.deepEqual(errors, []);
+});
+
+// ---- a live session (sim.interactive, docs/interactive_contract.md) ------------------------------
+// The session panel of the job page: the live view (frames/latest?name=live in a loop with
+// If-None-Match), the goal gizmo (three.js TransformControls), typed goals, the session's
+// controls and readouts, the control token. The panel exposes what these tests read and the
+// gizmo's ring positions in window.__reorientSession (web/src/ui/session_panel.js). On the real
+// server the session runs the preset configs/sim_interactive_teacher_small.json: the shipped
+// small teacher, trained on goals 0.2-0.4 rad about the world z axis (the palm normal) from the
+// current orientation, success within 0.1 rad. Waits are bounded; no wall-clock time is asserted.
+
+const SESSION_PRESET = 'sim_interactive_teacher_small';
+const SESSION_PRESET_FILE = path.join(REPO, 'configs', `${SESSION_PRESET}.json`);
+const SUCCESS_RAD = 0.1;
+
+/** The spec of a session for these tests, or null when the server cannot run one. */
+async function sessionSpec() {
+  const kinds = await (await apiFetch('/api/kinds')).json();
+  if (!kinds.some((k) => k.kind === 'sim.interactive')) return null;
+  if (!REAL) return { kind: 'sim.interactive', name: 'browser session', config: { frame_rate: 15, cloud_rate: 2 } };
+  if (!fs.existsSync(SESSION_PRESET_FILE)) return null;
+  const preset = JSON.parse(fs.readFileSync(SESSION_PRESET_FILE, 'utf8'));
+  return { ...preset, name: 'browser session' };
+}
+
+/** Submits a session over the API (the browser does not see the answer): → {id, token}. */
+async function submitSession(spec) {
+  if (REAL) await cancelActiveJobs(server.url, ''); // one job at a time on 2 cores
+  const headers = { 'Content-Type': 'application/json', 'Idempotency-Key': `browser-session-${Date.now()}-${Math.random()}` };
+  const r = await apiFetch('/api/jobs', { method: 'POST', headers, body: JSON.stringify(spec) });
+  assert.ok(r.ok, `the session was submitted: ${r.status} ${await r.clone().text()}`);
+  const created = await r.json();
+  assert.match(String(created.control_token), /^[0-9a-f]{32}$/, 'the submission answers with a control token');
+  return { id: String(created.id), token: created.control_token };
+}
+
+/** Page listeners for a session test: the frame requests waiting for their answer (the most at
+ * once; a request is answered at its response: the next one is made after its body was read,
+ * and Chromium reports a fetch's 304 as an aborted request, sometimes after the next one began)
+ * and the control POSTs, and the console errors that are not a refused control's failed request. */
+function watchSession(page) {
+  const w = { frameRequests: 0, frame304: 0, maxInFlight: 0, controlPosts: 0, consoleErrors: [] };
+  const waiting = new Set();
+  const isFrame = (r) => new URL(r.url()).pathname.endsWith('/frames/latest');
+  page.on('request', (r) => {
+    if (isFrame(r)) {
+      w.frameRequests++;
+      waiting.add(r);
+      w.maxInFlight = Math.max(w.maxInFlight, waiting.size);
+    } else if (r.method() === 'POST' && new URL(r.url()).pathname.endsWith('/controls')) {
+      w.controlPosts++;
+    }
+  });
+  page.on('requestfailed', (r) => waiting.delete(r));
+  page.on('response', (r) => {
+    if (!isFrame(r)) return;
+    waiting.delete(r.request());
+    if (r.status() === 304) w.frame304++;
+  });
+  page.on('console', (m) => {
+    // a refused control (422/401/403/409) is a failed request Chromium reports on the console
+    if (m.type() === 'error' && !(/Failed to load resource/.test(m.text()) && /\/controls$/.test(m.location()?.url ?? ''))) w.consoleErrors.push(m.text());
+  });
+  return w;
+}
+
+const hookValue = (page, fn, arg) => page.evaluate(fn, arg);
+
+/** Waits until the live view has drawn `n` more frames than now (a frame count), bounded. */
+async function waitForFrames(page, n, timeout = 30000) {
+  const now = await hookValue(page, () => window.__reorientSession?.framesShown ?? 0);
+  await page.waitForFunction((want) => (window.__reorientSession?.framesShown ?? 0) >= want, now + n, { timeout });
+}
+
+/** Waits until the control with record index `i` of __reorientSession.controls has its latency. */
+async function waitForLatency(page, i, timeout = 15000) {
+  await page.waitForFunction((k) => {
+    const c = window.__reorientSession.controls[k];
+    return c && (c.latency !== null || (typeof c.status === 'number' && c.status !== 202));
+  }, i, { timeout });
+  const c = await hookValue(page, (k) => window.__reorientSession.controls[k], i);
+  assert.equal(c.status, 202, `control ${JSON.stringify(c.body)} accepted: ${c.status} ${c.detail}`);
+  assert.ok(Number.isInteger(c.appliedTick), 'and applied (control_applied)');
+  assert.ok(c.latency > 0, 'its latency measured');
+  return c;
+}
+
+/** Drags the gizmo's ring `axis` with the mouse until the goal has turned `target` rad (or
+ * the mouse went 300 px): → the angle turned. The press must grab the ring. */
+async function dragRing(page, axis, target) {
+  await page.locator('#session-gizmo canvas').scrollIntoViewIfNeeded();
+  await page.waitForFunction((a) => window.__reorientSession?.gizmo.ready() && window.__reorientSession.gizmo.ringPoint(a) !== null, axis, { timeout: 10000 });
+  const p = await hookValue(page, (a) => window.__reorientSession.gizmo.ringPoint(a), axis);
+  await page.mouse.move(p.x - 1, p.y);
+  await page.mouse.move(p.x, p.y); // a hover: TransformControls picks the ring under the pointer
+  await page.mouse.down();
+  assert.ok(await hookValue(page, () => window.__reorientSession.gizmo.dragging()), `the press at ${p.x.toFixed(1)}, ${p.y.toFixed(1)} grabbed the ${axis} ring`);
+  let angle = 0;
+  for (let dx = 1; dx <= 300 && angle < target; dx++) {
+    await page.mouse.move(p.x + dx, p.y);
+    angle = (await hookValue(page, () => window.__reorientSession.gizmo.dragAngle())) ?? 0;
+  }
+  await page.mouse.up();
+  return angle;
+}
+
+/** The readout `name` of the panel as a number (its data-value), NaN before one is shown. */
+const readout = (page, name) => page.locator(`#session-readouts dd[data-readout="${name}"]`).getAttribute('data-value').then(Number);
+
+/** Cancels the session from the header; the panel says it ended and disables the controls; a
+ * control sent then (as the panel sends them) is refused with 409, shown under the session's
+ * buttons; the live view stops asking for frames. */
+async function endSession(page, w) {
+  await page.click('#job-cancel');
+  await page.waitForSelector('.job-state .badge.state-cancelled', { timeout: 30000 });
+  await page.waitForSelector('#session[data-access="ended"]', { timeout: 10000 });
+  assert.ok(await page.locator('#session-send-axis').isDisabled(), 'the controls are disabled');
+  assert.match(await page.locator('#session-access-text').textContent(), /session ended \(cancelled\)/);
+  const rec = await hookValue(page, () => window.__reorientSession.send({ action: 'pause' }));
+  assert.equal(rec.status, 409, `a control to the ended session: ${rec.status} ${rec.detail}`);
+  const msg = page.locator('#session-msg-session');
+  assert.equal(await msg.getAttribute('data-status'), '409');
+  assert.match(await msg.textContent(), /409/);
+  if (!REAL) assert.match(await msg.textContent(), /already ended \(cancelled\)/);
+  // the loop read the last frame once the job had ended, and asks no more
+  await page.waitForTimeout(1000);
+  const before = w.frameRequests;
+  await page.waitForTimeout(1500);
+  assert.equal(w.frameRequests, before, 'no frame request once the session ended');
+}
+
+test('a live session: live frames, view only without the token, a pasted token, bad inputs, a goal, the 409 once it ended', { timeout: REAL ? 150000 : 60000 }, async (t) => {
+  const spec = await sessionSpec();
+  if (!spec) return t.skip(REAL ? `the server has no sim.interactive or there is no ${SESSION_PRESET_FILE}` : 'the mock has no sim.interactive');
+  const { id, token } = await submitSession(spec);
+  const { page, errors } = await newPage(t);
+  const w = watchSession(page);
+  await page.goto(`#/jobs/${id}`);
+
+  // view only: this tab never saw the submission's answer
+  await page.waitForSelector('#session[data-access="view-only"]', { timeout: 10000 });
+  assert.ok(await page.locator('#session-send-axis').isDisabled() && await page.locator('#session-pause').isDisabled(), 'view only: the controls are disabled');
+  assert.match(await page.locator('#session-access-text').textContent(), /^View only: .*control token/);
+  assert.ok(await page.locator('#session-token-form').isVisible(), 'a field to paste the token');
+  assert.equal(await hookValue(page, () => window.__reorientSession.canControl), false);
+
+  // live frames, one request at a time, unchanged frames answered 304
+  await page.waitForFunction(() => window.__reorientSession?.framesShown >= 5, null, { timeout: REAL ? 90000 : 15000 });
+  const step0 = await hookValue(page, () => window.__reorientSession.lastStep);
+  await waitForFrames(page, 5);
+  const step1 = await hookValue(page, () => window.__reorientSession.lastStep);
+  assert.ok(step1 > step0, `the frames move on (step ${step0} then ${step1})`);
+  // read together: the live server draws a new frame every ~70 ms
+  const [shownStep, lastStep] = await hookValue(page, () => [document.querySelector('#session-frame').dataset.step, String(window.__reorientSession.lastStep)]);
+  assert.equal(shownStep, lastStep, 'the frame shown is the last one recorded');
+  const frame = await page.locator('#session-frame').evaluate((c) => [c.width, c.height]);
+  assert.ok(frame[0] > 0 && frame[1] > 0, `the frame is drawn (${frame.join('x')})`);
+  assert.ok(w.maxInFlight <= 1, `never more than one frame request at a time (${w.maxInFlight})`);
+  await page.waitForSelector('#session-readouts dd[data-readout="rot_dist"][data-value]', { timeout: 10000 });
+  assert.match(await page.locator('#session-readouts dd[data-readout="rot_dist"]').textContent(), /^\d+\.\d{3} rad \(\d+\.\d°\)$/);
+  if (!REAL) {
+    // the clouds live_current / live_goal as the cloud panel's pair
+    await page.waitForSelector('#cloud-pair[data-base="live"] #cloud-view-current[data-points]', { timeout: 10000 });
+    await page.waitForSelector('#cloud-pair[data-base="live"] #cloud-view-goal[data-points]', { timeout: 10000 });
+  }
+
+  // a wrong token: refused (403), back to view only; then the right one
+  await page.fill('#session-token', '0'.repeat(32));
+  await page.click('#session-token-use');
+  assert.ok(await page.locator('#session-reset').isEnabled(), 'a pasted token enables the controls');
+  await page.click('#session-reset');
+  await page.waitForSelector('#session-msg-session[data-status="403"]', { timeout: 10000 });
+  await page.waitForSelector('#session[data-access="view-only"]', { timeout: 5000 });
+  assert.match(await page.locator('#session-access-text').textContent(), /refused this tab's control token \(403/);
+  await page.fill('#session-token', token);
+  await page.click('#session-token-use');
+  await page.waitForSelector('#session[data-access="control"]', { timeout: 5000 });
+  assert.equal(await page.evaluate((k) => sessionStorage.getItem(k), `reorient.control.${id}`), token, 'the token is kept for the tab');
+
+  // bad inputs: a message next to the control, nothing sent
+  const posts = w.controlPosts;
+  const expectMessage = async (slot, pattern) => {
+    const msg = page.locator(`#session-msg-${slot}`);
+    await page.waitForFunction((s) => document.getElementById(`session-msg-${s}`).dataset.status === 'invalid', slot, { timeout: 3000 });
+    assert.match(await msg.textContent(), pattern);
+  };
+  for (const [c, v] of [['x', '0'], ['y', '0'], ['z', '0']]) await page.fill(`#session-axis-${c}`, v);
+  await page.click('#session-send-axis');
+  await expectMessage('axis', /axis is zero/);
+  await page.fill('#session-axis-z', '1');
+  await page.fill('#session-angle', 'abc');
+  await page.click('#session-send-axis');
+  await expectMessage('axis', /angle: "abc" is not a number/);
+  await page.fill('#session-angle', '1e999');
+  await page.click('#session-send-axis');
+  await expectMessage('axis', /angle: 1e999 is not a finite number/);
+  for (const c of ['w', 'x', 'y', 'z']) await page.fill(`#session-quat-${c}`, '0');
+  await page.click('#session-send-quat');
+  await expectMessage('quaternion', /quaternion is zero/);
+  await page.fill('#session-quat-y', 'NaN');
+  await page.click('#session-send-quat');
+  await expectMessage('quaternion', /quaternion y: NaN is not a finite number/);
+  assert.equal(w.controlPosts, posts, 'no invalid control was sent');
+
+  // the server's 422: a quaternion of norm 3 (the client leaves the norm to the server)
+  await page.fill('#session-quat-w', '3');
+  await page.fill('#session-quat-y', '0');
+  await page.click('#session-send-quat');
+  await page.waitForSelector('#session-msg-quaternion[data-status="422"]', { timeout: 10000 });
+  assert.equal(await page.locator('#session-msg-quaternion').getAttribute('data-field'), 'quaternion', 'the 422 names the quaternion');
+  const detail = await page.locator('#session-msg-quaternion').textContent();
+  assert.match(detail, /refused \(422/);
+  if (!REAL) assert.match(detail, /norm 3\.000 is outside \[0\.5, 2\]/);
+
+  // a valid goal: 0.3 rad about world z from the current orientation, applied, its latency shown
+  await page.fill('#session-angle', '0.3');
+  await page.check('#session-relative');
+  const n = await hookValue(page, () => window.__reorientSession.controls.length);
+  await page.click('#session-send-axis');
+  const c = await waitForLatency(page, n);
+  assert.deepEqual(c.body, { action: 'set_goal', axis: [0, 0, 1], angle: 0.3, relative: true });
+  assert.match(await page.locator('#session-latency').textContent(), /^control → screen latency: \d+ ms$/);
+  assert.match(await page.locator('#session-msg-axis').textContent(), /applied at tick \d+, on screen after \d+ ms/);
+  t.diagnostic(`${REAL ? 'real' : 'mock'} server: ${w.frameRequests} frame requests (${w.frame304} answered 304), at most ${w.maxInFlight} in flight; a goal applied at tick ${c.appliedTick}, on screen ${Math.round(c.latency)} ms after it was sent`);
+
+  await endSession(page, w);
+  assert.deepEqual(w.consoleErrors, [], 'nothing else is logged as an error');
+  assert.deepEqual(errors, []);
+});
+
+test('a live session from the submit page: the gizmo\'s z ring sets the goal, the policy reaches it; latencies; pause, step; the 409 once it ended', { timeout: REAL ? 300000 : 90000 }, async (t) => {
+  const spec = await sessionSpec();
+  if (!spec) return t.skip(REAL ? `the server has no sim.interactive or there is no ${SESSION_PRESET_FILE}` : 'the mock has no sim.interactive');
+  if (REAL) await cancelActiveJobs(server.url, '');
+  const { page, errors } = await newPage(t);
+  const w = watchSession(page);
+  // submitted from the dashboard: the preset on the real server, the kind's defaults on the mock
+  if (REAL) {
+    await page.goto('#/submit');
+    const option = page.locator('#submit-preset option', { hasText: SESSION_PRESET });
+    await option.waitFor({ state: 'attached', timeout: 10000 });
+    await page.selectOption('#submit-preset', await option.getAttribute('value'));
+    assert.equal(await page.inputValue('#submit-kind'), 'sim.interactive');
+  } else {
+    await page.goto('#/submit?kind=sim.interactive');
+    await page.waitForSelector('#submit-kind option[value="sim.interactive"]', { state: 'attached' });
+    await page.locator('.schema-form .field').first().waitFor();
+  }
+  await page.fill('#submit-name', 'browser session from the form');
+  await page.click('#submit-button');
+  await page.waitForURL(/#\/jobs\/[^/]+$/, { timeout: 10000 });
+  const id = decodeURIComponent(new URL(page.url()).hash.replace('#/jobs/', ''));
+  assert.match(String(await page.evaluate((k) => sessionStorage.getItem(k), `reorient.control.${id}`)), /^[0-9a-f]{32}$/, 'the submit page kept the control token');
+  await page.waitForSelector('#session[data-access="control"]', { timeout: 10000 });
+  await page.waitForFunction(() => window.__reorientSession?.framesShown >= 3, null, { timeout: REAL ? 120000 : 15000 });
+  await page.waitForSelector('#session-readouts dd[data-readout="rot_dist"][data-value]', { timeout: 20000 });
+
+  // drag the gizmo's z ring (the palm normal) by about 0.3 rad. On the real server the drag
+  // is sent relative to the object's current orientation (the box under the gizmo): the page
+  // does not know the object's absolute orientation, and the teacher is trained on turns about
+  // z from the current one; on the mock the absolute goal is sent (the gizmo's orientation).
+  if (REAL) await page.check('#session-gizmo-relative');
+  const successes0 = await readout(page, 'successes');
+  const n0 = await hookValue(page, () => window.__reorientSession.controls.length);
+  const turned = await dragRing(page, 'Z', 0.29);
+  assert.ok(turned >= 0.29 && turned < 0.45, `the drag turned the goal by about 0.3 rad (${turned.toFixed(3)})`);
+  const q = await hookValue(page, () => window.__reorientSession.gizmo.quaternion());
+  assert.ok(Math.abs(q[1]) < 1e-6 && Math.abs(q[2]) < 1e-6, `the z ring turns about z only: [${q.map((v) => v.toFixed(4))}]`);
+  assert.ok(Math.abs(2 * Math.acos(Math.min(1, Math.abs(q[0]))) - turned) < 1e-6);
+  const drag = await waitForLatency(page, n0);
+  assert.equal(drag.body.action, 'set_goal', 'the drag sent a set_goal');
+  assert.equal(drag.body.quaternion.length, 4);
+  assert.ok(Math.abs(Math.abs(drag.body.quaternion[3]) - Math.abs(q[3])) < 1e-5, `the goal sent is the gizmo's turn: ${JSON.stringify(drag.body)}`);
+  assert.equal(drag.body.relative === true, REAL);
+  assert.equal(await hookValue(page, () => window.__reorientSession.lastGoal?.id), drag.id);
+  // the policy turns the object there: d_R below the success tolerance after the goal was
+  // applied, or one more success
+  await page.waitForFunction(([tick, tol, s0]) => {
+    const s = window.__reorientSession;
+    return s.rotDist.some((p) => p.step > tick && p.value < tol) || s.readouts.successes > s0;
+  }, [drag.appliedTick, SUCCESS_RAD, successes0], { timeout: 60000 });
+  const dR = await hookValue(page, (tick) => Math.min(...window.__reorientSession.rotDist.filter((p) => p.step > tick).map((p) => p.value)), drag.appliedTick);
+
+  // a few more goals, typed: 0.3 rad about world z either way, from the current orientation
+  await page.fill('#session-axis-x', '0');
+  await page.fill('#session-axis-y', '0');
+  await page.fill('#session-axis-z', '1');
+  await page.check('#session-relative');
+  let reached = 0;
+  for (const angle of ['0.3', '-0.3', '0.3', '-0.3']) {
+    const s0 = await readout(page, 'successes');
+    const n = await hookValue(page, () => window.__reorientSession.controls.length);
+    await page.fill('#session-angle', angle);
+    await page.click('#session-send-axis');
+    const c = await waitForLatency(page, n);
+    // give the policy its time to get there (not asserted: the drag's goal was)
+    const got = await page.waitForFunction(([tick, tol, s]) => {
+      const h = window.__reorientSession;
+      return h.rotDist.some((p) => p.step > tick && p.value < tol) || h.readouts.successes > s;
+    }, [c.appliedTick, SUCCESS_RAD, s0], { timeout: 20000 }).then(() => true, () => false);
+    if (got) reached++;
+  }
+  const stats = await hookValue(page, () => window.__reorientSession.latencyStats());
+  assert.equal(stats.n, 5, 'a latency for each goal');
+  const line = `control → screen latency (${REAL ? 'real' : 'mock'} server): median ${Math.round(stats.median)} ms, p90 ${Math.round(stats.p90)} ms, n ${stats.n}`;
+  console.log(line);
+  t.diagnostic(`${line}; the drag's goal (${turned.toFixed(3)} rad) reached, d_R ${dR.toFixed(3)} rad; ${reached}/4 typed goals reached`);
+
+  // pause, step while paused, resume, speed, view
+  await page.click('#session-pause');
+  await page.waitForFunction(() => window.__reorientSession.readouts.paused === 1 && document.getElementById('session-pause').textContent === 'Resume', null, { timeout: 15000 });
+  assert.ok(await page.locator('#session-step').isEnabled(), 'a paused session can be stepped');
+  assert.equal(await page.locator('#session-readouts dd[data-readout="paused"]').textContent(), 'yes');
+  const nStep = await hookValue(page, () => window.__reorientSession.controls.length);
+  await page.fill('#session-steps', '5');
+  await page.click('#session-step');
+  const stepped = await waitForLatency(page, nStep);
+  assert.deepEqual(stepped.body, { action: 'step', steps: 5 });
+  await page.click('#session-pause'); // Resume
+  await page.waitForFunction(() => window.__reorientSession.readouts.paused === 0, null, { timeout: 15000 });
+  await page.selectOption('#session-speed', '2');
+  await page.waitForSelector('#session-msg-settings[data-status="202"]', { timeout: 10000 });
+  await page.waitForFunction(() => window.__reorientSession.readouts.speed === 2, null, { timeout: 15000 });
+  await page.selectOption('#session-view', 'top');
+  await page.waitForFunction(() => {
+    const c = window.__reorientSession.controls.at(-1);
+    return c.body.action === 'view' && c.status === 202;
+  }, null, { timeout: 10000 });
+
+  await endSession(page, w);
+  assert.ok(w.maxInFlight <= 1, `never more than one frame request at a time (${w.maxInFlight})`);
+  assert.deepEqual(w.consoleErrors, [], 'nothing else is logged as an error');
   assert.deepEqual(errors, []);
 });

@@ -1,7 +1,8 @@
 // A stand-in for `reorient serve`, for developing and testing the dashboard without the C++
 // server: the HTTP interface of docs (design.md) with fake jobs that emit metrics, progress,
-// logs, binary point clouds, PNG frames and artifacts on a timer. Test fixture only: nothing
-// here is shipped with the dashboard.
+// logs, binary point clouds, PNG frames and artifacts on a timer, and a fake live session
+// (`sim.interactive`, mock_session.mjs) that takes the controls of
+// docs/interactive_contract.md. Test fixture only: nothing here is shipped with the dashboard.
 //
 //   node tests/browser/mock_server.mjs [--port 8090] [--host 127.0.0.1] [--web web/dist]
 //                                      [--token T] [--speed 1]
@@ -15,7 +16,9 @@ import fs from 'node:fs';
 import path from 'node:path';
 import zlib from 'node:zlib';
 import { fileURLToPath } from 'node:url';
+import crypto from 'node:crypto';
 import { DIAGNOSTIC_KINDS, rng, runDiagnostic } from './mock_diagnostics.mjs';
+import { ControlError, INTERACTIVE_KIND, MockSession, validateControl } from './mock_session.mjs';
 
 const HERE = path.dirname(fileURLToPath(import.meta.url));
 const REPO = path.resolve(HERE, '..', '..');
@@ -91,6 +94,8 @@ const KINDS = [
     stepMs: 250,
     vision: true,
   },
+  // a live session steered by controls (mock_session.mjs)
+  INTERACTIVE_KIND,
 ];
 
 function defaultsOf(schema) {
@@ -116,6 +121,12 @@ function checkNumber(s, v, p) {
 
 /** Resolve a value against a schema (defaults filled in) or throw naming the field. */
 function resolve(s, v, p) {
+  if (s.type === 'object' && !s.properties) {
+    // a free-form object (the engine's nested configs the mock does not model): kept as given
+    if (v === undefined) return s.default ?? {};
+    if (v === null || typeof v !== 'object' || Array.isArray(v)) throw new ValidationError(p, `expected object, got ${typeName(v)}`);
+    return v;
+  }
   if (v === undefined) {
     if (s.type === 'object' && s.properties) return resolve(s, {}, p);
     return s.nullable ? null : s.default; // an unset optional field stays empty, as in the engine
@@ -302,6 +313,10 @@ class Job {
     this.listeners = new Set();
     this.timer = null;
     this.nextEventId = 1;
+    // a live session: the token returned once, at submission; its session while it runs
+    this.controlToken = kind.interactive ? crypto.randomBytes(16).toString('hex') : null;
+    this.session = null;
+    this.byName = new Map(); // snapshot name -> sids, oldest first (a session prunes them)
   }
 
   /** Seconds left, extrapolated (null when unknown). */
@@ -350,10 +365,12 @@ class Job {
     this.message = `step ${this.step}/${this.kind.steps}`;
     this.setState('running');
     this.logLine(`running ${this.kind.kind} ${JSON.stringify(this.config)}`);
+    if (this.kind.interactive) this.startSession();
     this.timer = setInterval(() => this.tick(), Math.max(10, this.kind.stepMs / this.speed));
   }
 
   tick() {
+    if (this.kind.interactive) return this.session.advance(Date.now());
     if (this.kind.diagnostic) return this.diagnosticTick();
     if (this.kind.vision) return this.visionTick();
     const total = this.kind.steps;
@@ -434,6 +451,56 @@ class Job {
     }
   }
 
+  /** A live session (mock_session.mjs) publishing through this job; controls sent while the
+   * job was queued wait in `pendingControls` and are applied at its first tick. */
+  startSession() {
+    const pending = this.session?.pending ?? [];
+    this.session = new MockSession(this.config, {
+      jobId: this.id,
+      metric: (step, name, value) => {
+        const m = { step, name, value, wall_time: Date.now() / 1000 };
+        this.emit('metric', m);
+        this.metrics.push({ id: this.nextEventId - 1, ...m });
+      },
+      snapshot: (kind, name, step, bytes, mime) => this.snapshot(kind, name, step, bytes, mime),
+      log: (line) => this.logLine(line),
+      progress: (fraction, message) => {
+        this.progress = fraction;
+        this.message = message;
+        this.emit('progress', { fraction, message, eta_s: null });
+      },
+      end: (state, summary) => {
+        clearInterval(this.timer);
+        this.timer = null;
+        this.summary = summary;
+        this.addArtifact('session.json', Buffer.from(JSON.stringify(summary, null, 2)));
+        this.logLine(`session ended: ${JSON.stringify(summary)}`);
+        this.message = `ended after ${summary.ticks} ticks`;
+        this.setState(state);
+      },
+      renderPng: (groups, w, hgt) => renderFramePng(groups, w, hgt),
+      encodeCloud,
+    });
+    this.session.pending.push(...pending);
+    this.session.nextId = Math.max(this.session.nextId, ...pending.map((c) => c.id + 1));
+    this.session.start(Date.now());
+  }
+
+  /** A control for this job (validated): → {status, body} of the answer. */
+  control(control) {
+    if (!this.session) {
+      // queued: the session starts with it
+      this.session = { pending: [], nextId: 1, submit(c) {
+        const id = this.nextId++;
+        this.pending.push({ id, control: c });
+        return { id };
+      } };
+    }
+    const r = this.session.submit(control);
+    if (r.conflict) return { status: 409, detail: r.conflict };
+    return { status: 202, body: { control_id: r.id, job_id: Number(this.id), control } };
+  }
+
   /** A diagnostics job: progress per step, then its JSON (and PNG) artifacts and summary. */
   diagnosticTick() {
     const total = this.kind.steps;
@@ -457,6 +524,13 @@ class Job {
     const sid = Job.nextSnapshotId++; // unique across jobs, like store row ids
     const meta = { sid, kind, name, step, mime, size: bytes.length };
     this.snapshots.set(String(sid), { meta, bytes, mime });
+    if (this.kind.interactive) {
+      // like the real server, older snapshots of one name are pruned (a session makes many)
+      const sids = this.byName.get(name) ?? [];
+      sids.push(String(sid));
+      while (sids.length > 30) this.snapshots.delete(sids.shift());
+      this.byName.set(name, sids);
+    }
     this.emit('snapshot', meta);
   }
 
@@ -473,6 +547,7 @@ class Job {
       if (this.timer) clearInterval(this.timer);
       this.timer = null;
       this.cancel_requested = false;
+      if (this.kind.interactive && this.session?.summary) this.summary = this.session.summary(Date.now());
       this.logLine('cancelled by request');
       this.message = `cancelled at step ${this.step}`;
       this.setState('cancelled');
@@ -595,6 +670,32 @@ export function startMockServer({ port = 0, host = '127.0.0.1', webDir = path.jo
     });
   }
 
+  /** POST /api/jobs/{id}/controls: the checks in the contract's order, then the session's answer. */
+  async function sendControl(req, res, job) {
+    if (!job.kind.interactive) return problem(res, 409, 'Conflict', `job ${job.id} is a ${job.kind.kind} job: only sim.interactive sessions take controls`);
+    const given = req.headers['x-control-token'];
+    const holder = `only the holder of job ${job.id}'s control token may send controls`;
+    if (!given) return problem(res, 401, 'Unauthorized', `${holder} (no X-Control-Token)`);
+    if (given !== job.controlToken) return problem(res, 403, 'Forbidden', holder);
+    if (TERMINAL.has(job.state)) return problem(res, 409, 'Conflict', `job ${job.id} already ended (${job.state})`);
+    let body;
+    try {
+      body = JSON.parse(await readBody(req));
+    } catch (e) {
+      return problem(res, 400, 'Bad Request', `invalid JSON: ${e.message}`);
+    }
+    let control;
+    try {
+      control = validateControl(body);
+    } catch (e) {
+      if (e instanceof ControlError) return problem(res, 422, 'Invalid control', e.detail, e.field);
+      throw e;
+    }
+    const r = job.control(control);
+    if (r.status === 409) return problem(res, 409, 'Conflict', r.detail);
+    return json(res, 202, r.body);
+  }
+
   async function handle(req, res) {
     const url = new URL(req.url, 'http://mock');
     const p = url.pathname;
@@ -621,7 +722,8 @@ export function startMockServer({ port = 0, host = '127.0.0.1', webDir = path.jo
       const key = req.headers['idempotency-key'];
       if (key && idempotency.has(key)) {
         const id = idempotency.get(key);
-        return json(res, 200, { id: Number(id), state: jobs.get(id)?.state ?? 'queued', url: `/api/jobs/${id}`, created: false });
+        const token = jobs.get(id)?.controlToken;
+        return json(res, 200, { id: Number(id), state: jobs.get(id)?.state ?? 'queued', url: `/api/jobs/${id}`, created: false, ...(token ? { control_token: token } : {}) });
       }
       let spec;
       try {
@@ -641,7 +743,9 @@ export function startMockServer({ port = 0, host = '127.0.0.1', webDir = path.jo
       jobs.set(id, job);
       if (key) idempotency.set(key, id);
       setTimeout(() => job.start(), 100 / speed);
-      return json(res, 201, { id: Number(id), state: job.state, url: `/api/jobs/${id}`, created: true }, { Location: `/api/jobs/${id}` });
+      // a live session's control token: in this answer only (and an idempotent replay's)
+      const extra = job.controlToken ? { control_token: job.controlToken } : {};
+      return json(res, 201, { id: Number(id), state: job.state, url: `/api/jobs/${id}`, created: true, ...extra }, { Location: `/api/jobs/${id}` });
     }
     if (p === '/api/jobs' && req.method === 'GET') {
       let list = [...jobs.values()].reverse();
@@ -673,6 +777,7 @@ export function startMockServer({ port = 0, host = '127.0.0.1', webDir = path.jo
       if (!job.resume()) return problem(res, 409, 'Conflict', `job ${job.id} is ${job.state}; only interrupted, failed or cancelled jobs can be resumed`);
       return json(res, 202, { id: Number(job.id), state: 'queued' });
     }
+    if (req.method === 'POST' && sub === 'controls') return sendControl(req, res, job);
     if (req.method !== 'GET') return problem(res, 405, 'Method Not Allowed', `${req.method} ${p}`);
     if (sub === 'metrics') {
       let ms = job.metrics;
@@ -723,7 +828,14 @@ export function startMockServer({ port = 0, host = '127.0.0.1', webDir = path.jo
       const frames = [...job.snapshots.values()].filter((s) => s.meta.kind === 'frame' && (!fname || s.meta.name === fname));
       if (!frames.length) return problem(res, 404, 'Not Found', `job ${job.id} has no frame yet`);
       const f = frames[frames.length - 1];
-      res.writeHead(200, { 'Content-Type': f.mime, 'Cache-Control': 'no-store' });
+      // like the real server: the snapshot's headers, its id as the ETag, 304 when it matches
+      const etag = `"${f.meta.sid}"`;
+      const headers = { 'X-Snapshot-Id': String(f.meta.sid), 'X-Snapshot-Step': String(f.meta.step), 'X-Snapshot-Name': f.meta.name, ETag: etag, 'Cache-Control': 'no-cache' };
+      if (req.headers['if-none-match'] === etag) {
+        res.writeHead(304, headers);
+        return res.end();
+      }
+      res.writeHead(200, { 'Content-Type': f.mime, ...headers });
       return res.end(f.bytes);
     }
     return problem(res, 404, 'Not Found', `GET ${p}`);

@@ -19,6 +19,13 @@ import {
   AXIS_PAIRS, COLORMAP_STOPS, colorAt, colormapGradient, compareRows, degreeTicks, diagnosticArtifacts, diagnosticMetrics,
   finiteRange, niceTicks, pairDiagnostics, parseIdList, readDiagnostic, sharedScales, sweepRange, unionRange,
 } from '../../web/src/lib/diagnostics.js';
+import {
+  IDENTITY, angleBetween, conjugate, fromAxisAngle, fromThree, multiply, normalize, rounded, toAxisAngle, toThree, worldDelta,
+} from '../../web/src/lib/quaternion.js';
+import {
+  LatencyTracker, SPEEDS, VIEWS, axisAngleControl, describeControl, formatAngle, framePollDelay, goalAfter, latencyStats, parseNumber,
+  quaternionControl, speedControl, stepControl, viewControl,
+} from '../../web/src/lib/session.js';
 import { encodeCloud } from './mock_server.mjs';
 import { runDiagnostic } from './mock_diagnostics.mjs';
 import fs from 'node:fs';
@@ -454,4 +461,155 @@ test('pairing two columns and the compare table', () => {
   assert.deepEqual(diagnosticMetrics(null), []);
   assert.deepEqual(parseIdList(' 3, 5,,7 '), ['3', '5', '7']);
   assert.deepEqual(parseIdList(null), []);
+});
+
+// ---- the live session (lib/quaternion.js, lib/session.js) ---------------------------------------
+
+const close = (a, b, eps = 1e-9) => a.length === b.length && a.every((v, i) => Math.abs(v - b[i]) <= eps);
+
+test('quaternions: [w, x, y, z] to and from three.js order, normalised with w >= 0', () => {
+  assert.deepEqual(toThree([1, 2, 3, 4]), [2, 3, 4, 1]);
+  assert.deepEqual(fromThree([2, 3, 4, 1]), [1, 2, 3, 4]);
+  assert.deepEqual(fromThree({ x: 2, y: 3, z: 4, w: 1 }), [1, 2, 3, 4]);
+  assert.deepEqual(fromThree(toThree([0.5, -0.5, 0.5, -0.5])), [0.5, -0.5, 0.5, -0.5]);
+  assert.ok(close(normalize([2, 0, 0, 0]), [1, 0, 0, 0]));
+  assert.ok(close(normalize([-1, 1, 1, 1]), [0.5, -0.5, -0.5, -0.5]), 'q and -q: the one with w >= 0');
+  assert.ok(!Object.is(normalize([-1, 0, 0, 0])[1], -0), 'no -0');
+  assert.equal(normalize([0, 0, 0, 0]), null);
+  assert.equal(normalize([1, NaN, 0, 0]), null);
+  assert.equal(normalize([1, Infinity, 0, 0]), null);
+  assert.equal(normalize([1, 0, 0]), null);
+  assert.deepEqual(rounded([0.1234567891, -0.0000001, 1, 0]), [0.123457, 0, 1, 0]);
+});
+
+test('axis-angle to quaternion, products, angles and deltas (z-up world frame)', () => {
+  const h = Math.SQRT1_2;
+  assert.ok(close(fromAxisAngle([0, 0, 1], Math.PI / 2), [h, 0, 0, h]));
+  assert.ok(close(fromAxisAngle([0, 0, 5], Math.PI / 2), [h, 0, 0, h]), 'the axis is normalised');
+  assert.ok(close(fromAxisAngle([1, 0, 0], 0), IDENTITY));
+  assert.equal(fromAxisAngle([0, 0, 0], 1), null);
+  assert.equal(fromAxisAngle([0, 0, 1], NaN), null);
+  assert.ok(Math.abs(angleBetween(IDENTITY, fromAxisAngle([0, 0, 1], 0.3)) - 0.3) < 1e-12);
+  assert.ok(Math.abs(angleBetween(fromAxisAngle([0, 1, 0], 2.5), fromAxisAngle([0, 1, 0], -2.5)) - (2 * Math.PI - 5)) < 1e-9, 'the short way');
+  const a = fromAxisAngle([0, 0, 1], 0.2);
+  const b = fromAxisAngle([0, 0, 1], 0.1);
+  assert.ok(close(normalize(multiply(a, b)), fromAxisAngle([0, 0, 1], 0.3)));
+  // a rotation about x then one about z: multiply(z, x) applies x first
+  const x90 = fromAxisAngle([1, 0, 0], Math.PI / 2);
+  const z90 = fromAxisAngle([0, 0, 1], Math.PI / 2);
+  assert.ok(close(normalize(multiply(z90, x90)), normalize([0.5, 0.5, 0.5, 0.5])));
+  assert.ok(close(normalize(multiply(a, conjugate(a))), IDENTITY));
+  // worldDelta: the world-frame rotation from one orientation to another
+  const from = fromAxisAngle([1, 1, 0], 0.7);
+  const to = normalize(multiply(fromAxisAngle([0, 0, 1], 0.3), from));
+  const d = worldDelta(from, to);
+  assert.ok(close(d, fromAxisAngle([0, 0, 1], 0.3), 1e-12));
+  const aa = toAxisAngle(d);
+  assert.ok(close(aa.axis, [0, 0, 1], 1e-9) && Math.abs(aa.angle - 0.3) < 1e-12);
+  assert.deepEqual(toAxisAngle(IDENTITY), { axis: [0, 0, 1], angle: 0 });
+});
+
+test('typed inputs: numbers, axis + angle, quaternion, steps, speed, view; messages name the problem', () => {
+  assert.deepEqual(parseNumber(' 0.25 ', 'angle'), { value: 0.25 });
+  assert.deepEqual(parseNumber('-1e-3', 'x'), { value: -0.001 });
+  assert.match(parseNumber('', 'angle').error, /^angle: enter a number/);
+  assert.match(parseNumber('abc', 'angle').error, /"abc" is not a number/);
+  assert.match(parseNumber('1e999', 'angle').error, /1e999 is not a finite number/);
+  assert.match(parseNumber('Infinity', 'w').error, /not a finite number/);
+  assert.match(parseNumber('NaN', 'w').error, /not a finite number/);
+
+  assert.deepEqual(axisAngleControl({ axis: ['0', '0', '2'], angle: '0.3', relative: true }),
+    { body: { action: 'set_goal', axis: [0, 0, 2], angle: 0.3, relative: true } }, 'sent as typed: the server normalises');
+  assert.deepEqual(axisAngleControl({ axis: ['1', '0', '0'], angle: '-0.3', relative: false }).body.relative, false);
+  const zero = axisAngleControl({ axis: ['0', '0', '0'], angle: '1', relative: false });
+  assert.equal(zero.field, 'axis');
+  assert.match(zero.error, /axis is zero/);
+  assert.deepEqual(axisAngleControl({ axis: ['0', 'x', '1'], angle: '1' }), { error: 'axis y: "x" is not a number', field: 'axis' });
+  assert.equal(axisAngleControl({ axis: ['0', '0', '1'], angle: 'inf' }).field, 'angle');
+
+  assert.deepEqual(quaternionControl({ quaternion: ['1', '0', '0', '0'] }), { body: { action: 'set_goal', quaternion: [1, 0, 0, 0], relative: false } });
+  assert.deepEqual(quaternionControl({ quaternion: ['3', '0', '0', '0'] }).body.quaternion, [3, 0, 0, 0], 'the norm is the server\'s to judge');
+  const zq = quaternionControl({ quaternion: ['0', '0', '0', '0'] });
+  assert.equal(zq.field, 'quaternion');
+  assert.match(zq.error, /quaternion is zero/);
+  assert.match(quaternionControl({ quaternion: ['1', '', '0', '0'] }).error, /^quaternion x: enter a number/);
+  assert.match(quaternionControl({ quaternion: ['1', '0', '1e400', '0'] }).error, /quaternion y: 1e400 is not a finite number/);
+
+  assert.deepEqual(stepControl('10'), { body: { action: 'step', steps: 10 } });
+  for (const bad of ['0', '601', '2.5', '-1', 'x']) assert.equal(stepControl(bad).field, 'steps', bad);
+  assert.deepEqual(speedControl('0.05'), { body: { action: 'speed', factor: 0.05 } });
+  assert.equal(speedControl('9').field, 'factor');
+  assert.deepEqual(viewControl('top'), { body: { action: 'view', name: 'top' } });
+  assert.equal(viewControl('back').field, 'name');
+  assert.deepEqual(VIEWS, ['oblique', 'front', 'side', 'top']);
+  assert.ok(SPEEDS[0] === 0.05 && SPEEDS[SPEEDS.length - 1] === 8 && SPEEDS.includes(1));
+  assert.equal(describeControl({ action: 'set_goal', axis: [0, 0, 1], angle: 0.3, relative: true }), 'goal 0.3 rad about [0, 0, 1] relative');
+  assert.equal(describeControl({ action: 'set_goal', random: true }), 'random goal');
+  assert.equal(describeControl({ action: 'step', steps: 4 }), 'step 4');
+  assert.equal(formatAngle(Math.PI / 2), '1.571 rad (90.0°)');
+  assert.equal(formatAngle(undefined), '—');
+});
+
+test('goalAfter: where the gizmo goes after a goal control', () => {
+  const shown = fromAxisAngle([0, 0, 1], 0.5);
+  const abs = fromAxisAngle([1, 0, 0], 0.4);
+  assert.ok(close(goalAfter({ action: 'set_goal', quaternion: abs.map((c) => 2 * c) }, shown), abs), 'absolute: the goal itself (unit)');
+  assert.ok(close(goalAfter({ action: 'set_goal', axis: [0, 0, 3], angle: 0.3, relative: true }, shown), fromAxisAngle([0, 0, 1], 0.8), 1e-12),
+    'relative: applied to the goal shown');
+  assert.ok(close(goalAfter({ action: 'set_goal', axis: [1, 0, 0], angle: 0.4, relative: false }, shown), abs));
+  assert.equal(goalAfter({ action: 'set_goal', random: true }, shown), null, 'random: unknown here');
+  assert.equal(goalAfter({ action: 'pause' }, shown), null);
+});
+
+test('framePollDelay: twice per frame while running, slower paused or queued, none once ended', () => {
+  assert.equal(framePollDelay({ state: 'running', frameRate: 15 }), 33);
+  assert.equal(framePollDelay({ state: 'running', frameRate: 60 }), 15, 'at most every 15 ms');
+  assert.equal(framePollDelay({ state: 'running', frameRate: 1 }), 250, 'at least every 250 ms');
+  assert.equal(framePollDelay({ state: 'running' }), 33, 'the contract\'s default frame rate');
+  assert.equal(framePollDelay({ state: 'running', paused: true, frameRate: 15 }), 250);
+  assert.equal(framePollDelay({ state: 'queued', frameRate: 15 }), 1000);
+  assert.equal(framePollDelay({ state: 'running', frameRate: 15, eager: true }), 5, 'a control waits for its frame');
+  assert.equal(framePollDelay({ state: 'queued', eager: true }), 1000, 'not before the session runs');
+  for (const s of ['succeeded', 'failed', 'cancelled', 'interrupted']) assert.equal(framePollDelay({ state: s }), null, s);
+});
+
+test('LatencyTracker: send time to the first frame shown past the applied tick, whatever the order', () => {
+  const t = new LatencyTracker();
+  // frames before the control: none counts
+  assert.deepEqual(t.frameShown(10, 100), []);
+  assert.equal(t.controlSent(1, 120), null, 'sent: not applied yet');
+  assert.equal(t.controlApplied(1, 12), null, 'applied at tick 12: no frame past it yet');
+  assert.deepEqual(t.frameShown(12, 160), [], 'the frame of the applied tick itself does not show the reaction');
+  const [r] = t.frameShown(13, 175);
+  assert.deepEqual(r, { id: 1, tick: 12, step: 13, sentAt: 120, shownAt: 175, latency: 55 });
+  assert.deepEqual(t.latencies, [55]);
+  assert.equal(t.pending, 0);
+
+  // the applied event before the POST's answer; the frame already shown before the event
+  assert.equal(t.controlApplied(2, 20), null);
+  assert.deepEqual(t.frameShown(21, 300), []);
+  const r2 = t.controlSent(2, 250);
+  assert.equal(r2.latency, 50, 'a frame shown before the answer counts (display 300 - send 250)');
+  // a frame past the tick but shown before the send does not count
+  t.frameShown(40, 400);
+  t.controlSent(3, 410);
+  assert.equal(t.controlApplied(3, 30), null, 'the frame of step 40 was shown before the control was sent');
+  assert.equal(t.frameShown(41, 450)[0].latency, 40);
+  // ids this page did not send are ignored, and kept only a while
+  const small = new LatencyTracker({ keepApplied: 3, keepFrames: 4 });
+  for (let id = 100; id < 110; id++) small.controlApplied(id, id);
+  assert.ok(small.applied.size <= 4);
+  for (let s = 0; s < 10; s++) small.frameShown(s, s);
+  assert.equal(small.frames.length, 4);
+  assert.deepEqual(t.latencies, [55, 50, 40]);
+  assert.equal(t.controlApplied(NaN, 1), null);
+});
+
+test('latencyStats: median, p90 (nearest rank), n', () => {
+  assert.deepEqual(latencyStats([]), { n: 0, median: null, p90: null, min: null, max: null });
+  assert.deepEqual(latencyStats([30]), { n: 1, median: 30, p90: 30, min: 30, max: 30 });
+  assert.deepEqual(latencyStats([40, 10, 30, 20]), { n: 4, median: 25, p90: 40, min: 10, max: 40 });
+  const ten = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10];
+  assert.equal(latencyStats(ten).p90, 9);
+  assert.equal(latencyStats([...ten, NaN]).n, 10);
 });

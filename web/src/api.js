@@ -1,7 +1,9 @@
 // The HTTP client of the dashboard: JSON requests, problem+json errors, and Bearer tokens.
 // On a 401 the user is asked for a token once (one dialog however many requests failed); it
 // is kept in localStorage and sent as `Authorization: Bearer`. EventSource cannot send
-// headers, so stream URLs carry it as `?access_token=` (see withToken).
+// headers, so stream URLs carry it as `?access_token=` (see withToken). A live session's
+// control token (returned once, by the submission) is another thing: it is kept per job in
+// sessionStorage (getControlToken / setControlToken) and sent as `X-Control-Token`.
 
 import { askForToken } from './ui/token_dialog.js';
 
@@ -96,10 +98,15 @@ async function problemFrom(res) {
 /**
  * @param {string} path e.g. "/api/jobs"
  * @param {{method?: string, body?: any, headers?: Record<string,string>,
- *          as?: 'json'|'text'|'blob'|'arrayBuffer'|'response', signal?: AbortSignal}} [opts]
+ *          as?: 'json'|'text'|'blob'|'arrayBuffer'|'response', signal?: AbortSignal,
+ *          meta?: boolean, prompt?: boolean}} [opts]
+ *   meta: resolve to {status, headers, body} (the response's status and Headers with the body
+ *   read `as` asked), and take a 304 (If-None-Match matched) as an answer: {status: 304,
+ *   headers, body: null}. prompt (default true): ask for the API token on a 401; false: throw
+ *   the 401 as it is (a 401 that is not about the API token, e.g. a session's control token).
  */
 export async function request(path, opts = {}) {
-  const { method = 'GET', body, headers = {}, as = 'json', signal } = opts;
+  const { method = 'GET', body, headers = {}, as = 'json', signal, meta = false, prompt = true } = opts;
   let payload = body;
   const h = new Headers(headers);
   if (body !== undefined && typeof body !== 'string' && !(body instanceof Blob)) {
@@ -117,16 +124,22 @@ export async function request(path, opts = {}) {
       if (e?.name === 'AbortError') throw e;
       throw new ApiError(0, { title: 'Network error', detail: `cannot reach the server (${e?.message || e})` });
     }
-    if (res.status === 401 && attempt === 0 && (await obtainToken(token))) continue;
+    if (res.status === 401 && prompt && attempt === 0 && (await obtainToken(token))) continue;
+    if (meta && res.status === 304) return { status: 304, headers: res.headers, body: null };
     if (!res.ok) throw await problemFrom(res);
-    if (as === 'response') return res;
-    if (as === 'text') return res.text();
-    if (as === 'blob') return res.blob();
-    if (as === 'arrayBuffer') return res.arrayBuffer();
-    if (res.status === 204) return null;
-    const text = await res.text();
-    return text ? JSON.parse(text) : null;
+    const content = await readBody(res, as);
+    return meta ? { status: res.status, headers: res.headers, body: content } : content;
   }
+}
+
+async function readBody(res, as) {
+  if (as === 'response') return res;
+  if (as === 'text') return res.text();
+  if (as === 'blob') return res.blob();
+  if (as === 'arrayBuffer') return res.arrayBuffer();
+  if (res.status === 204) return null;
+  const text = await res.text();
+  return text ? JSON.parse(text) : null;
 }
 
 export const get = (path, opts) => request(path, opts);
@@ -141,7 +154,8 @@ const JOB_READS = ['id', 'kind', 'name', 'state', 'created_at', 'started_at', 'f
 
 /**
  * Every endpoint the dashboard calls, keyed by its operationId in api/openapi.yaml: the method,
- * the path template, the query parameters the client sends and the fields of the (JSON, 2xx)
+ * the path template, the query parameters and request headers the client sends, the response
+ * headers it reads (readHeaders) and the fields of the (JSON, 2xx)
  * response it reads (`a.b`: property b of property a; `a[]`: each item of array a; `[]`: each
  * item of a top-level array). Requests are built from this table only (apiPath), and
  * tests/browser/contract.test.mjs checks it against openapi.yaml and the mock server, so the
@@ -152,7 +166,7 @@ export const ENDPOINTS = {
   listKinds: { method: 'GET', path: '/api/kinds', reads: ['[].kind', '[].description', '[].schema', '[].defaults'] },
   listPresets: { method: 'GET', path: '/api/presets', reads: ['presets[].name', 'presets[].spec.kind', 'presets[].spec.name', 'presets[].spec.config'] },
   listJobs: { method: 'GET', path: '/api/jobs', query: ['state', 'kind', 'limit'], reads: [...JOB_READS.map((f) => `jobs[].${f}`), 'total'] },
-  submitJob: { method: 'POST', path: '/api/jobs', reads: ['id'] },
+  submitJob: { method: 'POST', path: '/api/jobs', headers: ['Idempotency-Key'], reads: ['id', 'control_token'] },
   getJob: { method: 'GET', path: '/api/jobs/{id}', reads: JOB_READS },
   deleteJob: { method: 'DELETE', path: '/api/jobs/{id}', reads: [] },
   cancelJob: { method: 'POST', path: '/api/jobs/{id}/cancel', reads: ['state', 'cancel_requested'] },
@@ -165,7 +179,9 @@ export const ENDPOINTS = {
   getArtifact: { method: 'GET', path: '/api/jobs/{id}/artifacts/{path}', reads: [] },
   listSnapshots: { method: 'GET', path: '/api/jobs/{id}/snapshots', query: ['kind', 'limit'], reads: ['snapshots[].sid', 'snapshots[].kind', 'snapshots[].name', 'snapshots[].step'] },
   getCloud: { method: 'GET', path: '/api/jobs/{id}/clouds/{sid}', reads: [] },
-  getLatestFrame: { method: 'GET', path: '/api/jobs/{id}/frames/latest', query: ['name'], reads: [] },
+  getLatestFrame: { method: 'GET', path: '/api/jobs/{id}/frames/latest', query: ['name'], headers: ['If-None-Match'],
+    readHeaders: ['ETag', 'X-Snapshot-Step'], reads: [] },
+  sendControl: { method: 'POST', path: '/api/jobs/{id}/controls', headers: ['X-Control-Token'], reads: ['control_id', 'job_id', 'control'] },
 };
 
 /** The fields of an error answer (schema Problem) that ApiError reads. */
@@ -231,3 +247,32 @@ export async function downloadWithToken(path, filename) {
 }
 
 export const hasToken = () => Boolean(currentToken());
+
+// ---- a live session's control token -----------------------------------------------------------
+
+const controlKey = (jobId) => `reorient.control.${jobId}`;
+const memoryControl = new Map();
+
+/** The control token of job `jobId` this browser tab holds ('' when none). */
+export function getControlToken(jobId) {
+  try {
+    const t = sessionStorage.getItem(controlKey(jobId));
+    if (t) return t;
+  } catch {
+    // storage disabled: the page's memory only
+  }
+  return memoryControl.get(String(jobId)) || '';
+}
+
+/** Keep (or with '' forget) the control token of job `jobId` for this tab. */
+export function setControlToken(jobId, token) {
+  const t = typeof token === 'string' ? token.trim() : '';
+  if (t) memoryControl.set(String(jobId), t);
+  else memoryControl.delete(String(jobId));
+  try {
+    if (t) sessionStorage.setItem(controlKey(jobId), t);
+    else sessionStorage.removeItem(controlKey(jobId));
+  } catch {
+    // storage disabled
+  }
+}

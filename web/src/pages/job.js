@@ -1,16 +1,19 @@
 // One job's page, composed of panels (web/src/ui/*_panel.js): the header (state, progress,
-// ETA, cancel / resume / delete), the summary, the diagnostics views (when the job wrote
-// diagnostic JSON artifacts), the live metric charts, the latest point cloud, the latest frame,
-// the log tail, the artifacts and the resolved config. The page holds the job document, reads
-// it over REST (polled while the job runs) and feeds the panels from the live event stream.
+// ETA, cancel / resume / delete), for a live session (`sim.interactive`) the session panel
+// (its live view, goal gizmo, controls and readouts), the summary, the diagnostics views (when
+// the job wrote diagnostic JSON artifacts), the live metric charts, the latest point cloud, the
+// latest frame, the log tail, the artifacts and the resolved config. The page holds the job
+// document, reads it over REST (polled while the job runs) and feeds the panels from the live
+// event stream.
 //
 // Each panel is built with the page's context `ctx` ({jobId, alive(), later(fn, ms),
-// showError(text), job()}), shows itself as `el`, and is told about the job (render), about
-// snapshots (note) or events (onEvent), and to destroy() itself when the page goes.
+// showError(text), job(), reload()}), shows itself as `el`, and is told about the job
+// (render), about snapshots (note) or events (onEvent), and to destroy() itself when the page
+// goes.
 
 import { ApiError, apiPath, get } from '../api.js';
 import { JobStream } from '../events.js';
-import { isTerminal, normalizeJob, normalizeSnapshot, normalizeSnapshotList } from '../lib/jobs.js';
+import { isTerminal, metricPoint, normalizeJob, normalizeSnapshot, normalizeSnapshotList } from '../lib/jobs.js';
 import { ArtifactsPanel } from '../ui/artifacts_panel.js';
 import { CloudPanel } from '../ui/cloud_panel.js';
 import { DiagnosticsPanel } from '../ui/diagnostics_panel.js';
@@ -20,6 +23,10 @@ import { JobHeaderPanel } from '../ui/job_header_panel.js';
 import { ConfigPanel, SummaryPanel } from '../ui/job_summary_panel.js';
 import { LogPanel } from '../ui/log_panel.js';
 import { MetricsPanel } from '../ui/metrics_panel.js';
+import { SessionPanel } from '../ui/session_panel.js';
+
+/** The kind whose page has the live session panel. */
+const SESSION_KIND = 'sim.interactive';
 
 const JOB_POLL_MS = 5000;
 /** Clouds read from the listing: the newest of each name is among them unless a job publishes
@@ -43,6 +50,7 @@ export function mountJob(root, jobId) {
       timers.add(t);
       return t;
     },
+    reload: () => loadJob(),
   };
 
   const header = new JobHeaderPanel(ctx, {
@@ -61,8 +69,11 @@ export function mountJob(root, jobId) {
   const frame = new FramePanel(ctx);
   const log = new LogPanel(ctx);
   const artifacts = new ArtifactsPanel(ctx, (list) => diagnostics.update(list));
+  /** the live session panel, once the job is known to be a session */
+  let session = null;
+  const sessionHost = h('div', { className: 'session-host' });
 
-  root.append(header.el, summary.el, diagnostics.el, metrics.el,
+  root.append(header.el, sessionHost, summary.el, diagnostics.el, metrics.el,
     h('div', { className: 'two-col media' }, cloud.el, frame.el),
     h('div', { className: 'two-col' }, log.el, artifacts.el),
     config.el);
@@ -70,6 +81,11 @@ export function mountJob(root, jobId) {
   /** The job document changed: every panel that shows it follows. */
   function setJob(raw) {
     job = normalizeJob(raw);
+    if (!session && job.kind === SESSION_KIND && alive) {
+      session = new SessionPanel(ctx);
+      sessionHost.append(session.el);
+    }
+    if (session) session.render(job);
     header.render(job);
     summary.render(job);
     config.render(job);
@@ -112,6 +128,7 @@ export function mountJob(root, jobId) {
 
   function noteSnapshot(s) {
     if (s.kind === 'cloud') cloud.note(s);
+    else if (s.kind === 'frame' && session?.showsFrame(s)) session.noteFrame(s); // its live view, not the frame panel
     else if (s.kind === 'frame') frame.note(s);
   }
 
@@ -124,7 +141,7 @@ export function mountJob(root, jobId) {
     const [clouds, frames] = await Promise.all([list('cloud', CLOUD_LISTING), list('frame', 1)]);
     if (!alive) return;
     cloud.noteAll(clouds.filter((s) => s.kind === 'cloud'));
-    for (const s of frames) if (s.kind === 'frame') frame.note(s);
+    for (const s of frames) if (s.kind === 'frame') noteSnapshot(s);
   }
 
   function onEvent(type, data) {
@@ -132,6 +149,7 @@ export function mountJob(root, jobId) {
     switch (type) {
       case 'metric':
         metrics.onEvent(type, data);
+        if (session) session.onMetric(metricPoint(data));
         break;
       case 'progress':
         if (job && data && typeof data === 'object') {
@@ -189,6 +207,7 @@ export function mountJob(root, jobId) {
     cloud.destroy();
     frame.destroy();
     diagnostics.destroy();
+    if (session) session.destroy();
   }
 
   // The history first, then the stream from the last metric read: every event up to it is
@@ -199,6 +218,7 @@ export function mountJob(root, jobId) {
     if (!(await loadJob())) return;
     streamFrom = await metrics.loadHistory();
     if (!alive) return;
+    if (session) session.seed(metrics.own);
     const [current] = await Promise.all([loadJob(), loadSnapshots(), log.load(), artifacts.load()]);
     if (!alive || !current) return;
     if (!isTerminal(current.state)) {

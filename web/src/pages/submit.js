@@ -1,9 +1,11 @@
 // Submit a job: pick a kind (GET /api/kinds) or a preset (GET /api/presets, when the server
 // has it), edit the config in a form generated from the kind's schema or as raw JSON, and
 // POST /api/jobs. A 422 answer names the offending field (`config.optimizer.lr`): the error is
-// shown on that field.
+// shown on that field. The answer to a live session's submission (`sim.interactive`) carries its
+// control token, given only then: it is kept for this tab (api.js setControlToken), so the job
+// page that opens next can send the session's controls.
 
-import { ApiError, apiPath, get, idempotencyKey, post } from '../api.js';
+import { ApiError, apiPath, get, idempotencyKey, post, setControlToken } from '../api.js';
 import { normalizePresets } from '../lib/jobs.js';
 import { defaultsOf } from '../lib/schema.js';
 import { h, setChildren } from '../ui/dom.js';
@@ -160,6 +162,7 @@ export function mountSubmit(root, params) {
       const created = await post(apiPath('submitJob'), spec, { headers: { 'Idempotency-Key': key } });
       const id = created?.id;
       if (id === undefined || id === null) throw new ApiError(500, { title: 'The server did not return the new job\'s id' });
+      if (typeof created.control_token === 'string' && created.control_token) setControlToken(id, created.control_token);
       key = idempotencyKey();
       location.hash = `#/jobs/${encodeURIComponent(String(id))}`;
     } catch (e) {
