@@ -439,6 +439,12 @@ void run_interactive(const InteractiveConfig& config, RunContext& ctx) {
     ctx.metric(t, "rot_dist", session.rot_dist());
     ctx.metric(t, "goal_dist", session.goal_dist());
     if (auto z = session.latent_distance()) ctx.metric(t, "latent_distance", *z);
+    // The goal (world frame, w >= 0) for the dashboard's gizmo to show.
+    const auto g = so3::to_wxyz(so3::canonical(session.goal()));
+    ctx.metric(t, "goal_qw", g[0]);
+    ctx.metric(t, "goal_qx", g[1]);
+    ctx.metric(t, "goal_qy", g[2]);
+    ctx.metric(t, "goal_qz", g[3]);
     ctx.metric(t, "successes", double(session.successes()));
     ctx.metric(t, "drops", double(session.drops()));
     ctx.metric(t, "paused", session.paused() ? 1.0 : 0.0);

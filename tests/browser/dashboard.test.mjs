@@ -1099,6 +1099,14 @@ test('a live session: live frames, view only without the token, a pasted token, 
   assert.deepEqual(c.body, { action: 'set_goal', axis: [0, 0, 1], angle: 0.3, relative: true });
   assert.match(await page.locator('#session-latency').textContent(), /^control → screen latency: \d+ ms$/);
   assert.match(await page.locator('#session-msg-axis').textContent(), /applied at tick \d+, on screen after \d+ ms/);
+  // the gizmo follows the session's goal (its goal_q* metrics): after a relative goal it shows
+  // where the goal really is
+  await page.waitForFunction(() => {
+    const s = window.__reorientSession;
+    const g = s.sessionGoal;
+    const q = s.gizmo.quaternion();
+    return g && Math.abs(g[0] * q[0] + g[1] * q[1] + g[2] * q[2] + g[3] * q[3]) > 0.9999;
+  }, null, { timeout: 10000 });
   t.diagnostic(`${REAL ? 'real' : 'mock'} server: ${w.frameRequests} frame requests (${w.frame304} answered 304), at most ${w.maxInFlight} in flight; a goal applied at tick ${c.appliedTick}, on screen ${Math.round(c.latency)} ms after it was sent`);
 
   await endSession(page, w);
@@ -1134,21 +1142,30 @@ test('a live session from the submit page: the gizmo\'s z ring sets the goal, th
   await page.waitForSelector('#session-readouts dd[data-readout="rot_dist"][data-value]', { timeout: 20000 });
 
   // drag the gizmo's z ring (the palm normal) by about 0.3 rad. On the real server the drag
-  // is sent relative to the object's current orientation (the box under the gizmo): the page
-  // does not know the object's absolute orientation, and the teacher is trained on turns about
-  // z from the current one; on the mock the absolute goal is sent (the gizmo's orientation).
+  // is sent relative to the object's current orientation (the box under the gizmo): the
+  // teacher is trained on turns about z from the current orientation, and the goal the gizmo
+  // starts from may not have been reached yet; on the mock the absolute goal is sent.
   if (REAL) await page.check('#session-gizmo-relative');
   const successes0 = await readout(page, 'successes');
   const n0 = await hookValue(page, () => window.__reorientSession.controls.length);
+  // the gizmo shows the session's goal (goal_q* metrics) before the drag
+  await page.waitForFunction(() => window.__reorientSession.sessionGoal !== null, null, { timeout: 10000 });
   const turned = await dragRing(page, 'Z', 0.29);
   assert.ok(turned >= 0.29 && turned < 0.45, `the drag turned the goal by about 0.3 rad (${turned.toFixed(3)})`);
-  const q = await hookValue(page, () => window.__reorientSession.gizmo.quaternion());
-  assert.ok(Math.abs(q[1]) < 1e-6 && Math.abs(q[2]) < 1e-6, `the z ring turns about z only: [${q.map((v) => v.toFixed(4))}]`);
-  assert.ok(Math.abs(2 * Math.acos(Math.min(1, Math.abs(q[0]))) - turned) < 1e-6);
+  // where the gizmo was when the drag began and ended (it follows the session's goal between)
+  const { start: qBefore, end: q } = await hookValue(page, () => window.__reorientSession.lastDrag);
+  // the turn the drag made, q * qBefore^-1 (w, x, y, z): about the world z axis only
+  const [aw, ax, ay, az] = q;
+  const [bw, bx, by, bz] = [qBefore[0], -qBefore[1], -qBefore[2], -qBefore[3]];
+  const d = [aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+    aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw];
+  assert.ok(Math.abs(d[1]) < 1e-6 && Math.abs(d[2]) < 1e-6, `the z ring turns about z only: [${d.map((v) => v.toFixed(4))}]`);
+  assert.ok(Math.abs(2 * Math.acos(Math.min(1, Math.abs(d[0]))) - turned) < 1e-6);
   const drag = await waitForLatency(page, n0);
   assert.equal(drag.body.action, 'set_goal', 'the drag sent a set_goal');
   assert.equal(drag.body.quaternion.length, 4);
-  assert.ok(Math.abs(Math.abs(drag.body.quaternion[3]) - Math.abs(q[3])) < 1e-5, `the goal sent is the gizmo's turn: ${JSON.stringify(drag.body)}`);
+  const sentQ = REAL ? d : q; // relative: the turn; absolute: where the gizmo is
+  assert.ok(Math.abs(Math.abs(drag.body.quaternion[3]) - Math.abs(sentQ[3])) < 1e-5, `the goal sent is the gizmo's: ${JSON.stringify(drag.body)}`);
   assert.equal(drag.body.relative === true, REAL);
   assert.equal(await hookValue(page, () => window.__reorientSession.lastGoal?.id), drag.id);
   // the policy turns the object there: d_R below the success tolerance after the goal was

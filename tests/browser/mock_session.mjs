@@ -365,7 +365,9 @@ export class MockSession {
     const [t0, k0] = this.samples[0];
     const achieved = now - t0 > 0 ? ((this.tick - k0) / POLICY_HZ) / ((now - t0) / 1000) : 0;
     const d = qangle(this.q, this.goal);
-    const values = [['rot_dist', d], ['goal_dist', 0.003 + 0.02 * d]];
+    const g = this.goal[0] < 0 ? this.goal.map((v) => -v) : this.goal;  // w >= 0, as the server
+    const values = [['rot_dist', d], ['goal_dist', 0.003 + 0.02 * d],
+      ['goal_qw', g[0]], ['goal_qx', g[1]], ['goal_qy', g[2]], ['goal_qz', g[3]]];
     if (/ours/.test(this.config.checkpoint)) values.push(['latent_distance', 0.7 * d + 0.02]);
     values.push(['successes', this.successes], ['drops', this.drops], ['speed_achieved', achieved], ['paused', this.paused ? 1 : 0], ['speed', this.speed]);
     for (const [name, value] of values) this.out.metric(this.tick, name, value);

@@ -109,6 +109,10 @@ export class SessionPanel {
       /** the latest value of each metric, and the recent d_R ({step, value}) */
       readouts: this.readouts,
       rotDist: [],
+      /** the session's goal [w, x, y, z] (its goal_q* metrics), null before the first */
+      sessionGoal: null,
+      /** the last drag of the gizmo: the goal shown when it began and when it ended */
+      lastDrag: null,
       get canControl() {
         return panel.canControl();
       },
@@ -304,6 +308,10 @@ export class SessionPanel {
     for (const name of set.names()) {
       if (name === 'control_applied') continue;
       const s = set.get(name);
+      if (name.startsWith('goal_q')) {
+        if (s.length) this.noteGoalPart({ name, step: s.steps[s.length - 1], value: s.values[s.length - 1] });
+        continue;
+      }
       if (s.length) this.readouts[name] = s.values[s.length - 1];
       if (s.length && (this.readoutStep === null || s.steps[s.length - 1] > this.readoutStep)) this.readoutStep = s.steps[s.length - 1];
     }
@@ -325,6 +333,10 @@ export class SessionPanel {
       if (r) this.latencyDone(r);
       return;
     }
+    if (p.name.startsWith('goal_q')) {
+      this.noteGoalPart(p);
+      return;
+    }
     this.readouts[p.name] = p.value;
     if (this.readoutStep === null || p.step > this.readoutStep) this.readoutStep = p.step;
     if (p.name === 'rot_dist') {
@@ -333,6 +345,24 @@ export class SessionPanel {
     }
     if (p.name === 'speed' && this.speedSet === null) this.selectSpeed(p.value);
     this.scheduleReadouts();
+  }
+
+  /** goal_qw..goal_qz of one step (the session's goal, w >= 0): the gizmo shows it, unless
+   * the user is dragging it or a control is on its way. */
+  noteGoalPart(p) {
+    const k = { goal_qw: 0, goal_qx: 1, goal_qy: 2, goal_qz: 3 }[p.name];
+    if (k === undefined) return;
+    if (!this.goalParts || this.goalParts.step !== p.step) this.goalParts = { step: p.step, q: [NaN, NaN, NaN, NaN] };
+    this.goalParts.q[k] = p.value;
+    const q = this.goalParts.q;
+    if (!q.every(Number.isFinite)) return;
+    this.hook.sessionGoal = q.slice();
+    if (!this.gizmo || this.gizmo.dragging || this.posting > 0 || this.tracker.pending > 0) return;
+    this.gizmo.setQuaternion(q);
+    if (this.gizmoNote) {
+      this.gizmoNote = '';
+      this.updateGizmoCaption();
+    }
   }
 
   scheduleReadouts() {
@@ -387,6 +417,7 @@ export class SessionPanel {
       });
       this.gizmoBox.dataset.quaternion = rounded(this.gizmo.quaternion(), 4).join(',');
       this.gizmo.setEnabled(this.canControl());
+      if (this.hook.sessionGoal) this.gizmo.setQuaternion(this.hook.sessionGoal);  // known before it loaded
       this.updateGizmoCaption();
     } catch (e) {
       if (this.ctx.alive()) this.gizmoCaption.textContent = `No goal gizmo: ${e.message}`;
@@ -402,6 +433,7 @@ export class SessionPanel {
   }
 
   gizmoDragged({ quaternion, start }) {
+    this.hook.lastDrag = { start, end: quaternion };
     if (!this.canControl()) return;
     if (this.gizmoRelative.checked) {
       const delta = worldDelta(start, quaternion);
