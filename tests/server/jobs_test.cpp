@@ -235,7 +235,7 @@ namespace {
 TEST(ServerControls, OnlyTheTokenHolderSteersALiveSessionAndEndedJobsRefuse) {
   const fs::path d = temp_dir("controls");
   ServerProcess server(d / "data", {"--allow-path", REORIENT_SOURCE_DIR});
-  auto c = server.client();
+  auto c = std::make_unique<httplib::Client>(server.client());  // replaced after a restart
   const json session = {
       {"kind", "sim.interactive"},
       {"config",
@@ -250,7 +250,7 @@ TEST(ServerControls, OnlyTheTokenHolderSteersALiveSessionAndEndedJobsRefuse) {
         {"viewer", {{"width", 96}, {"height", 72}}},
         {"max_duration_s", 120}}}};
   const httplib::Headers idem = {{"Idempotency-Key", "session-1"}};
-  auto r = c.Post("/api/jobs", idem, session.dump(), "application/json");
+  auto r = c->Post("/api/jobs", idem, session.dump(), "application/json");
   ASSERT_TRUE(r);
   ASSERT_EQ(r->status, 201) << r->body;
   const json answer = json::parse(r->body);
@@ -260,16 +260,16 @@ TEST(ServerControls, OnlyTheTokenHolderSteersALiveSessionAndEndedJobsRefuse) {
   const std::int64_t id = answer["id"];
   const std::string base = "/api/jobs/" + std::to_string(id);
   // A replay of the submission gets the same token; the job record never shows it.
-  r = c.Post("/api/jobs", idem, session.dump(), "application/json");
+  r = c->Post("/api/jobs", idem, session.dump(), "application/json");
   ASSERT_TRUE(r);
   EXPECT_EQ(json::parse(r->body).value("control_token", ""), token);
-  EXPECT_FALSE(get_json(c, base).contains("control_token"));
-  ASSERT_TRUE(wait_state(c, id, "running", 60));
+  EXPECT_FALSE(get_json(*c, base).contains("control_token"));
+  ASSERT_TRUE(wait_state(*c, id, "running", 60));
 
   auto send = [&](const std::string& body, const std::string& tok) {
     httplib::Headers h;
     if (!tok.empty()) h.emplace("X-Control-Token", tok);
-    return c.Post((base + "/controls").c_str(), h, body, "application/json");
+    return c->Post((base + "/controls").c_str(), h, body, "application/json");
   };
   const std::string goal =
       R"({"action": "set_goal", "axis": [0, 0, 2], "angle": 0.3, "relative": true})";
@@ -298,7 +298,7 @@ TEST(ServerControls, OnlyTheTokenHolderSteersALiveSessionAndEndedJobsRefuse) {
   // The job applies it: a control_applied metric carries its id, and the log says what it did.
   EXPECT_TRUE(wait_until(
       [&] {
-        const json m = get_json(c, base + "/metrics?name=control_applied");
+        const json m = get_json(*c, base + "/metrics?name=control_applied");
         if (!m.is_object()) return false;
         for (const auto& row : m["metrics"])
           if (row["value"].get<double>() == double(cid)) return true;
@@ -307,12 +307,12 @@ TEST(ServerControls, OnlyTheTokenHolderSteersALiveSessionAndEndedJobsRefuse) {
       30));
   EXPECT_TRUE(wait_until(
       [&] {
-        auto lr = c.Get((base + "/log").c_str());
+        auto lr = c->Get((base + "/log").c_str());
         return lr && lr->body.find("goal set") != std::string::npos;
       },
       10));
   // Live frames under the name "live" (when this machine has EGL).
-  auto fr = c.Get((base + "/frames/latest?name=live").c_str());
+  auto fr = c->Get((base + "/frames/latest?name=live").c_str());
   ASSERT_TRUE(fr);
   if (fr->status == 200) {
     EXPECT_EQ(fr->get_header_value("Content-Type"), "image/jpeg");
@@ -340,7 +340,7 @@ TEST(ServerControls, OnlyTheTokenHolderSteersALiveSessionAndEndedJobsRefuse) {
       return p == std::string::npos ? 0L : std::stol(st.substr(p + 6));
     };
     auto last_tick = [&] {
-      const json j = get_json(c, base);
+      const json j = get_json(*c, base);
       for (const auto& m : j["metrics"])
         if (m["name"] == "rot_dist") return m["last_step"].get<long>();
       return -1L;
@@ -350,15 +350,35 @@ TEST(ServerControls, OnlyTheTokenHolderSteersALiveSessionAndEndedJobsRefuse) {
     const long rss1 = rss_kb(), tick1 = last_tick();
     EXPECT_GT(tick1, tick0) << "the session kept stepping beside the stalled viewer";
     EXPECT_LT(rss1 - rss0, 16 * 1024) << "server RSS grew from " << rss0 << " to " << rss1 << " kB";
-    auto fr2 = c.Get((base + "/frames/latest?name=live").c_str());
+    auto fr2 = c->Get((base + "/frames/latest?name=live").c_str());
     ASSERT_TRUE(fr2) << "the server still answers";
     ::close(fd);
   }
 
-  // An ended session refuses them.
-  r = c.Post((base + "/cancel").c_str(), "", "application/json");
+  // The server killed and started again: the session goes on and still takes controls (they
+  // travel through the store).
+  server.kill9();
+  server.start();
+  c = std::make_unique<httplib::Client>(server.client());
+  ASSERT_EQ(job_state(*c, id), "running");
+  r = send(R"({"action": "speed", "factor": 2})", token);
   ASSERT_TRUE(r);
-  ASSERT_TRUE(wait_state(c, id, "cancelled", 60));
+  ASSERT_EQ(r->status, 202) << r->body;
+  const std::int64_t cid2 = json::parse(r->body)["control_id"];
+  EXPECT_TRUE(wait_until(
+      [&] {
+        const json m = get_json(*c, base + "/metrics?name=control_applied");
+        if (!m.is_object()) return false;
+        for (const auto& row : m["metrics"])
+          if (row["value"].get<double>() == double(cid2)) return true;
+        return false;
+      },
+      30));
+
+  // An ended session refuses them.
+  r = c->Post((base + "/cancel").c_str(), "", "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_TRUE(wait_state(*c, id, "cancelled", 60));
   r = send(R"({"action": "pause"})", token);
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 409) << r->body;
@@ -366,10 +386,10 @@ TEST(ServerControls, OnlyTheTokenHolderSteersALiveSessionAndEndedJobsRefuse) {
   // A job of a kind without controls refuses them, whatever its state (the server runs
   // one job at a time: after the session).
   write_file_atomic(d / "cube.obj", cube_obj());
-  const auto other = submit(c, {{"kind", "assets.sample"},
+  const auto other = submit(*c, {{"kind", "assets.sample"},
                                 {"config", {{"mesh_path", (d / "cube.obj").string()}, {"num_points", 64}}}});
-  ASSERT_TRUE(wait_state(c, other, "succeeded", 60));
-  r = c.Post(("/api/jobs/" + std::to_string(other) + "/controls").c_str(),
+  ASSERT_TRUE(wait_state(*c, other, "succeeded", 60));
+  r = c->Post(("/api/jobs/" + std::to_string(other) + "/controls").c_str(),
              {{"X-Control-Token", token}}, R"({"action": "pause"})", "application/json");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 409) << r->body;
