@@ -135,6 +135,8 @@ TEST(Registry, EveryFileFieldIsDeclaredAPath) {
       "config.vision.rig.cameras[].name",       // the same, in the vision config
       "config.in_hand.vision.rig.cameras[].name",
       "config.env.task.object",                 // a library object name (checked at run time)
+      "config.task.object",                     // the same (sim.interactive's task)
+      "config.object",                          // a library object name (sim.interactive)
       "config.objects[]",                       // library object names
   };
   std::set<std::string> declared;
@@ -153,7 +155,8 @@ TEST(Registry, EveryFileFieldIsDeclaredAPath) {
         "encoder.eval config.checkpoint", "encoder.eval config.mesh_paths[]",
         "encoder.finetune config.checkpoint", "encoder.finetune config.dataset",
         "diagnostics.sweep config.checkpoint", "policy.train config.encoder.checkpoint",
-        "policy.eval config.checkpoint", "policy.eval config.encoder.checkpoint"})
+        "policy.eval config.checkpoint", "policy.eval config.encoder.checkpoint",
+        "sim.interactive config.checkpoint", "sim.interactive config.encoder.checkpoint"})
     EXPECT_TRUE(declared.count(f)) << f;
 }
 
