@@ -153,11 +153,23 @@ PoolStep EnvPool::allocate() const {
   return out;
 }
 
+namespace {
+
+/// Row i of both layouts from one observation: the clean critic, then the actor with the
+/// actor noise (which draws the per-step noise, as every step does).
+void write_rows(const ReorientTask& task, EnvData& env, const ObsLayout& actor_layout, int i,
+                ObsParts* parts, float* actor, float* critic) {
+  write_observation(critic_layout(), *parts, critic + std::int64_t(i) * critic_layout().size());
+  env.add_actor_noise(task, parts);
+  write_observation(actor_layout, *parts, actor + std::int64_t(i) * actor_layout.size());
+}
+
+}  // namespace
+
 PoolStep EnvPool::reset() {
   PoolStep out = allocate();
   float* actor = out.actor_obs.data_ptr<float>();
   float* critic = out.critic_obs.data_ptr<float>();
-  const int da = actor_layout_->size(), dc = critic_layout().size();
   std::function<void(int)> body = [&](int i) {
     Stopwatch sw;
     envs_[i]->reset(*task_);
@@ -170,9 +182,7 @@ PoolStep EnvPool::reset() {
       rebuild(i);
       envs_[i]->observe(*task_, &parts, false);
     }
-    write_observation(critic_layout(), parts, critic + std::int64_t(i) * dc);
-    envs_[i]->add_actor_noise(*task_, &parts);
-    write_observation(*actor_layout_, parts, actor + std::int64_t(i) * da);
+    write_rows(*task_, *envs_[i], *actor_layout_, i, &parts, actor, critic);
     slots_[i].obs_s += sw.seconds();
   };
   parallel_for(body);
@@ -186,14 +196,11 @@ PoolStep EnvPool::observe() {
   PoolStep out = allocate();
   float* actor = out.actor_obs.data_ptr<float>();
   float* critic = out.critic_obs.data_ptr<float>();
-  const int da = actor_layout_->size(), dc = critic_layout().size();
   std::function<void(int)> body = [&](int i) {
     Stopwatch sw;
     ObsParts parts;
     envs_[i]->observe(*task_, &parts, false);
-    write_observation(critic_layout(), parts, critic + std::int64_t(i) * dc);
-    envs_[i]->add_actor_noise(*task_, &parts);  // draws the per-step noise, as a step does
-    write_observation(*actor_layout_, parts, actor + std::int64_t(i) * da);
+    write_rows(*task_, *envs_[i], *actor_layout_, i, &parts, actor, critic);
     slots_[i].obs_s += sw.seconds();
   };
   parallel_for(body);
@@ -211,7 +218,6 @@ PoolStep EnvPool::step(const torch::Tensor& actions) {
   PoolStep out = allocate();
   float* actor = out.actor_obs.data_ptr<float>();
   float* critic = out.critic_obs.data_ptr<float>();
-  const int da = actor_layout_->size(), dc = critic_layout().size();
 
   std::function<void(int)> body = [&](int i) {
     Slot& s = slots_[i];
@@ -259,9 +265,7 @@ PoolStep EnvPool::step(const torch::Tensor& actions) {
       obs_s += sw.seconds();
     }
     const Stopwatch write_sw;
-    write_observation(critic_layout(), parts, critic + std::int64_t(i) * dc);
-    envs_[i]->add_actor_noise(*task_, &parts);
-    write_observation(*actor_layout_, parts, actor + std::int64_t(i) * da);
+    write_rows(*task_, *envs_[i], *actor_layout_, i, &parts, actor, critic);
     obs_s += write_sw.seconds();
     s.obs_s += obs_s;
     s.step_s += total.seconds() - obs_s;

@@ -296,15 +296,18 @@ TEST(ServerControls, OnlyTheTokenHolderSteersALiveSessionAndEndedJobsRefuse) {
   EXPECT_EQ(sent["control"]["axis"], json({0.0, 0.0, 1.0})) << "normalised";
   const std::int64_t cid = sent["control_id"];
   // The job applies it: a control_applied metric carries its id, and the log says what it did.
-  EXPECT_TRUE(wait_until(
-      [&] {
-        const json m = get_json(*c, base + "/metrics?name=control_applied");
-        if (!m.is_object()) return false;
-        for (const auto& row : m["metrics"])
-          if (row["value"].get<double>() == double(cid)) return true;
-        return false;
-      },
-      30));
+  auto applied = [&](std::int64_t control_id) {
+    return wait_until(
+        [&] {
+          const json m = get_json(*c, base + "/metrics?name=control_applied");
+          if (!m.is_object()) return false;
+          for (const auto& row : m["metrics"])
+            if (row["value"].get<double>() == double(control_id)) return true;
+          return false;
+        },
+        30);
+  };
+  EXPECT_TRUE(applied(cid));
   EXPECT_TRUE(wait_until(
       [&] {
         auto lr = c->Get((base + "/log").c_str());
@@ -364,16 +367,7 @@ TEST(ServerControls, OnlyTheTokenHolderSteersALiveSessionAndEndedJobsRefuse) {
   r = send(R"({"action": "speed", "factor": 2})", token);
   ASSERT_TRUE(r);
   ASSERT_EQ(r->status, 202) << r->body;
-  const std::int64_t cid2 = json::parse(r->body)["control_id"];
-  EXPECT_TRUE(wait_until(
-      [&] {
-        const json m = get_json(*c, base + "/metrics?name=control_applied");
-        if (!m.is_object()) return false;
-        for (const auto& row : m["metrics"])
-          if (row["value"].get<double>() == double(cid2)) return true;
-        return false;
-      },
-      30));
+  EXPECT_TRUE(applied(json::parse(r->body)["control_id"].get<std::int64_t>()));
 
   // An ended session refuses them.
   r = c->Post((base + "/cancel").c_str(), "", "application/json");
