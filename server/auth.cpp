@@ -74,14 +74,17 @@ bool Security::origin_ok(const std::string& origin) const {
   return port == options_.port;
 }
 
-bool Security::token_ok(const std::string& presented) const {
-  const std::string& t = options_.token;
-  // Constant time in the token's length: no early exit on the first differing byte.
+bool same_secret(const std::string& presented, const std::string& expected) {
+  const std::string& t = expected;
   unsigned diff = presented.size() == t.size() ? 0u : 1u;
   for (std::size_t i = 0; i < presented.size(); ++i)
     diff |= static_cast<unsigned char>(presented[i]) ^
             static_cast<unsigned char>(t.empty() ? 0 : t[i % t.size()]);
   return diff == 0;
+}
+
+bool Security::token_ok(const std::string& presented) const {
+  return same_secret(presented, options_.token);
 }
 
 void Security::check(const httplib::Request& req, Access access) const {

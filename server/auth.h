@@ -17,6 +17,10 @@ namespace reorient::api {
 
 enum class Access { kPublic, kRead, kWrite };
 
+/// Whether `presented` equals `expected`, in time that depends only on `presented`'s length (no
+/// early exit on the first differing byte). An empty `expected` matches nothing but "".
+bool same_secret(const std::string& presented, const std::string& expected);
+
 struct SecurityOptions {
   std::string bind_host = "127.0.0.1";
   int port = 0;

@@ -11,24 +11,12 @@
 
 #include "engine/jobs/registry.h"
 #include "server/app.h"
+#include "server/auth.h"
 #include "server/handlers.h"
 #include "server/problem.h"
 #include "server/request_guard.h"
 
 namespace reorient::api {
-namespace {
-
-bool same_token(const std::string& a, const std::string& b) {
-  // Constant time in the stored token's length.
-  unsigned diff = a.size() == b.size() ? 0u : 1u;
-  for (std::size_t i = 0; i < b.size(); ++i)
-    diff |= static_cast<unsigned char>(b[i]) ^
-            static_cast<unsigned char>(a.empty() ? 0 : a[i % a.size()]);
-  return diff == 0;
-}
-
-}  // namespace
-
 std::string new_control_token() {
   unsigned char bytes[16];
   const int fd = ::open("/dev/urandom", O_RDONLY | O_CLOEXEC);
@@ -60,7 +48,7 @@ void send_control(App& app, const httplib::Request& req, httplib::Response& res)
                             " need its control token (header X-Control-Token), which the "
                             "submission's answer carried",
                    "X-Control-Token");
-  if (!token || !same_token(presented, *token))
+  if (!token || !same_secret(presented, *token))
     throw ApiError(403, "only the holder of job " + std::to_string(id) +
                             "'s control token may send controls (X-Control-Token does not match)",
                    "X-Control-Token");
