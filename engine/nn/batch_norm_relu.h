@@ -30,8 +30,8 @@
 // a non-floating dtype takes the composed ATen path.
 //
 // Example:
-//   torch::Tensor h = batch_norm_relu(row_parallel_linear(x, w1), *bn1);          // (R, C1)
-//   torch::Tensor pooled = batch_norm_relu_max(row_parallel_linear(h, w2), *bn2, k); // (R/k, C2)
+//   torch::Tensor h = batch_norm_relu(shared_linear(x, w1), *bn1);                 // (R, C1)
+//   torch::Tensor pooled = batch_norm_relu_max(shared_linear(h, w2), *bn2, k);     // (R/k, C2)
 #pragma once
 
 #include <torch/torch.h>

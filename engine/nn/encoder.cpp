@@ -5,7 +5,7 @@
 #include "engine/nn/batch_norm_relu.h"
 #include "engine/nn/metric_loss.h"
 #include "engine/nn/pointnet2_ops.h"
-#include "engine/nn/row_parallel_linear.h"
+#include "engine/nn/shared_linear.h"
 
 namespace reorient::nn {
 namespace {
@@ -185,21 +185,21 @@ std::pair<torch::Tensor, torch::Tensor> SetAbstractionImpl::forward(const torch:
   const torch::Tensor& w = first.weight;  // (C₁, 3 + C)
   const torch::Tensor table = feature_width > 0 ? torch::cat({xyz, features}, 2) : xyz;
   const torch::Tensor per_point =  // (B, N, C₁)
-      row_parallel_linear(table.reshape({-1, table.size(2)}), w).view({batch, -1, w.size(0)});
+      shared_linear(table.reshape({-1, table.size(2)}), w).view({batch, -1, w.size(0)});
   torch::Tensor per_centre = torch::matmul(centres, w.narrow(1, 0, 3).t());      // (B, M, C₁)
   if (first.bias.defined()) per_centre = per_centre - first.bias;
   const int64_t width1 = w.size(0);
-  torch::Tensor h = (gather_points(per_point, neighbours) - per_centre.unsqueeze(2))
-                        .view({batch * m * k, width1});
-  // The later layers: Linear with its rows split over torch's threads (row_parallel_linear.h;
-  // OpenBLAS itself runs on one), then BatchNorm + ReLU fused (batch_norm_relu.h), on the last
-  // layer together with the max over the K neighbours; without BatchNorm, bias + ReLU.
+  torch::Tensor h =  // (B·M·K, C₁): each neighbour's projection minus its centre's
+      gather_minus_centre(per_point, per_centre, neighbours).view({batch * m * k, width1});
+  // The later layers: Linear (shared_linear.h), then BatchNorm + ReLU fused (batch_norm_relu.h),
+  // on the last layer together with the max over the K neighbours; without BatchNorm, bias +
+  // ReLU.
   const std::size_t modules = mlp_->size();
   bool pooled = false;
   for (std::size_t i = 1; i < modules; ++i) {
     const std::shared_ptr<torch::nn::Module> module = mlp_->ptr(i);
     if (const auto* linear = module->as<torch::nn::LinearImpl>()) {
-      h = row_parallel_linear(h, linear->weight);
+      h = shared_linear(h, linear->weight);
       if (linear->bias.defined()) h = h + linear->bias;
     } else if (auto* bn = module->as<torch::nn::BatchNorm1dImpl>()) {
       TORCH_INTERNAL_ASSERT(i + 1 < modules && mlp_->ptr(i + 1)->as<torch::nn::ReLUImpl>(),

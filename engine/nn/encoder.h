@@ -39,9 +39,10 @@
 // The first shared-MLP layer of each stage is applied to the N points and M centres before the
 // gather (the layer is linear, so this is the same function; encoder.cpp), which removes 38 % of
 // the small preset's multiply-adds; encoder_macs() still counts the reference's order. In
-// training the later layers run through row_parallel_linear.h (the GEMM's rows split over
-// torch's threads) and batch_norm_relu.h (BatchNorm + ReLU fused, on a stage's last layer with
-// the max over K). In eval mode without grad, forward runs encoder_inference.h instead: each
+// training the Linear layers run on oneDNN (shared_linear.h), the gather of the projected
+// points minus their centre is one fused op each way (gather_minus_centre, pointnet2_ops.h) and
+// BatchNorm + ReLU are fused (batch_norm_relu.h; on a stage's last layer with the max over K).
+// In eval mode without grad, forward runs encoder_inference.h instead: each
 // cloud on one thread, BatchNorm folded, register-tiled kernels per neighbourhood (3-4x the
 // composed path for the small preset, ~2x for the paper's). FPS and ball query are the same
 // kernels on both paths (cloud_kernels.h, ISA-dispatched), so both pick the same neighbours.

@@ -1,7 +1,10 @@
 #include "engine/nn/pointnet2_ops.h"
 
 #include <ATen/CPUGeneratorImpl.h>
+#include <ATen/Dispatch.h>
+#include <ATen/Parallel.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "engine/nn/pointnet2_kernels.h"
@@ -50,6 +53,95 @@ void check_indices(const torch::Tensor& idx, const torch::Tensor& values, const 
                 "), got values in [", lo, ", ", hi, "]");
   }
 }
+
+// Elements of work below which a parallel_for chunk is not worth a thread hand-off.
+constexpr int64_t kMinElementsPerTask = 1 << 15;
+// Channels per backward scatter task: a cache line's worth of rows at a time, split finely
+// enough for two or more threads to share a small batch.
+constexpr int64_t kScatterChannels = 64;
+
+struct GatherMinusCentre : torch::autograd::Function<GatherMinusCentre> {
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& values,
+                               const torch::Tensor& shift, const torch::Tensor& idx) {
+    const torch::Tensor v = values.detach().contiguous();
+    const torch::Tensor s = shift.detach().contiguous();
+    const torch::Tensor i = idx.contiguous();
+    ctx->save_for_backward({i});
+    ctx->saved_data["n"] = v.size(1);
+    const int64_t batch = v.size(0), n = v.size(1), c = v.size(2);
+    const int64_t m = i.size(1), k = i.size(2);
+    torch::Tensor out = torch::empty({batch, m, k, c}, v.options());
+    const int64_t grain = std::max<int64_t>(1, kMinElementsPerTask / std::max<int64_t>(1, k * c));
+    AT_DISPATCH_FLOATING_TYPES(v.scalar_type(), "gather_minus_centre", [&] {
+      const scalar_t* pv = v.data_ptr<scalar_t>();
+      const scalar_t* ps = s.data_ptr<scalar_t>();
+      const int64_t* pi = i.data_ptr<int64_t>();
+      scalar_t* po = out.data_ptr<scalar_t>();
+      at::parallel_for(0, batch * m, grain, [&](int64_t lo, int64_t hi) {
+        for (int64_t row = lo; row < hi; ++row) {
+          const scalar_t* centre = ps + row * c;
+          const scalar_t* cloud = pv + (row / m) * n * c;
+          for (int64_t j = 0; j < k; ++j) {
+            const scalar_t* src = cloud + pi[row * k + j] * c;
+            scalar_t* dst = po + (row * k + j) * c;
+            for (int64_t ch = 0; ch < c; ++ch) dst[ch] = src[ch] - centre[ch];
+          }
+        }
+      });
+    });
+    return out;
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const torch::Tensor i = ctx->get_saved_variables()[0];
+    const int64_t n = ctx->saved_data["n"].toInt();
+    const torch::Tensor g = grads[0].detach().contiguous();
+    const int64_t batch = g.size(0), m = g.size(1), k = g.size(2), c = g.size(3);
+    torch::Tensor d_values, d_shift;
+    AT_DISPATCH_FLOATING_TYPES(g.scalar_type(), "gather_minus_centre_backward", [&] {
+      const scalar_t* pg = g.data_ptr<scalar_t>();
+      const int64_t* pi = i.data_ptr<int64_t>();
+      if (ctx->needs_input_grad(1)) {
+        // d shift[row] = −Σ_j g[row, j]
+        d_shift = torch::empty({batch, m, c}, g.options());
+        scalar_t* pd = d_shift.data_ptr<scalar_t>();
+        const int64_t grain = std::max<int64_t>(1, kMinElementsPerTask / std::max<int64_t>(1, k * c));
+        at::parallel_for(0, batch * m, grain, [&](int64_t lo, int64_t hi) {
+          for (int64_t row = lo; row < hi; ++row) {
+            scalar_t* d = pd + row * c;
+            for (int64_t ch = 0; ch < c; ++ch) d[ch] = 0;
+            for (int64_t j = 0; j < k; ++j) {
+              const scalar_t* src = pg + (row * k + j) * c;
+              for (int64_t ch = 0; ch < c; ++ch) d[ch] -= src[ch];
+            }
+          }
+        });
+      }
+      if (ctx->needs_input_grad(0)) {
+        // d values[b, idx[b, r, j]] += g[b, r, j]: one task per (cloud, channel block), each
+        // walking its cloud's rows in order, so no two tasks write the same element.
+        d_values = torch::zeros({batch, n, c}, g.options());
+        scalar_t* pd = d_values.data_ptr<scalar_t>();
+        const int64_t blocks = (c + kScatterChannels - 1) / kScatterChannels;
+        at::parallel_for(0, batch * blocks, 1, [&](int64_t lo, int64_t hi) {
+          for (int64_t task = lo; task < hi; ++task) {
+            const int64_t b = task / blocks;
+            const int64_t c0 = (task % blocks) * kScatterChannels;
+            const int64_t c1 = std::min(c, c0 + kScatterChannels);
+            scalar_t* cloud = pd + b * n * c;
+            for (int64_t r = b * m * k; r < (b + 1) * m * k; ++r) {
+              const scalar_t* src = pg + r * c;
+              scalar_t* dst = cloud + pi[r] * c;
+              for (int64_t ch = c0; ch < c1; ++ch) dst[ch] += src[ch];
+            }
+          }
+        });
+      }
+    });
+    return {d_values, d_shift, torch::Tensor()};
+  }
+};
 
 }  // namespace
 
@@ -121,6 +213,24 @@ torch::Tensor gather_points(const torch::Tensor& values, const torch::Tensor& id
   return values.reshape({batch * n, c}).index_select(0, flat).view(shape);
 }
 
+torch::Tensor gather_minus_centre(const torch::Tensor& values, const torch::Tensor& shift,
+                                  const torch::Tensor& idx) {
+  constexpr const char* kFn = "gather_minus_centre";
+  TORCH_CHECK(values.defined() && values.dim() == 3, kFn, ": values must be (B, N, C), got ",
+              values.defined() ? values.sizes() : c10::IntArrayRef{});
+  check_indices(idx, values, kFn);
+  TORCH_CHECK(idx.dim() == 3, kFn, ": idx must be (B, M, K), got ", idx.sizes());
+  TORCH_CHECK(shift.defined() && shift.dim() == 3 && shift.size(0) == values.size(0) &&
+                  shift.size(1) == idx.size(1) && shift.size(2) == values.size(2),
+              kFn, ": shift must be (B, M, C) = (", values.size(0), ", ", idx.size(1), ", ",
+              values.size(2), "), got ", shift.defined() ? shift.sizes() : c10::IntArrayRef{});
+  TORCH_CHECK(shift.scalar_type() == values.scalar_type() && shift.device() == values.device(),
+              kFn, ": shift must share the dtype and device of values");
+  if (!values.device().is_cpu() || !values.is_floating_point())
+    return gather_points(values, idx) - shift.unsqueeze(2);
+  return GatherMinusCentre::apply(values, shift, idx);
+}
+
 torch::Tensor group_relative(const torch::Tensor& xyz, const torch::Tensor& centres,
                              const torch::Tensor& features, const torch::Tensor& idx) {
   constexpr const char* kFn = "group_relative";
@@ -148,9 +258,7 @@ torch::Tensor group_relative(const torch::Tensor& xyz, const torch::Tensor& cent
     shift = torch::cat(
         {centres, centres.new_zeros({centres.size(0), centres.size(1), features.size(2)})}, 2);
   }
-  // In place on the fresh gather result: neither index_select nor sub_ needs that buffer for
-  // its backward, so this saves one (B, M, K, 3 + C) tensor.
-  return gather_points(table, idx).sub_(shift.unsqueeze(2));
+  return gather_minus_centre(table, shift, idx);
 }
 
 }  // namespace reorient::nn

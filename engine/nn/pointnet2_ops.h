@@ -66,6 +66,15 @@ torch::Tensor ball_query(const torch::Tensor& xyz, const torch::Tensor& centres,
 /// values (B, N, C) gathered at idx (B, ...) int64 -> (B, ..., C). Differentiable in `values`.
 torch::Tensor gather_points(const torch::Tensor& values, const torch::Tensor& idx);
 
+/// values[idx] − shift, row by row: values (B, N, C) gathered at idx (B, M, K) int64, minus
+/// shift (B, M, C) of each row's centre -> (B, M, K, C). Differentiable in values and shift. On
+/// the CPU one pass each way (the composed gather − broadcast subtraction writes the gather,
+/// then the difference, and its backward a negated copy of the whole gradient before reducing
+/// it over K); the backward scatter-adds into values cloud by cloud and channel block by channel
+/// block, in a fixed order, so it is deterministic at any thread count.
+torch::Tensor gather_minus_centre(const torch::Tensor& values, const torch::Tensor& shift,
+                                  const torch::Tensor& idx);
+
 /// Grouped neighbourhoods (B, M, K, 3 + C): [xyz[idx] − centre, features[idx]] along the last
 /// axis. `features` (B, N, C) may be undefined, giving (B, M, K, 3). idx is a ball_query result
 /// (B, M, K). Differentiable in xyz, centres and features.

@@ -2,6 +2,7 @@
 // pointnet2_ops.h (lowest-index ties, d² < r², first K in index order, padding with the first hit).
 #include "engine/nn/pointnet2_ops.h"
 
+#include <ATen/Parallel.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -283,6 +284,56 @@ TEST(GroupRelative, RelativeXyzFirstThenFeatures) {
       }
   EXPECT_THROW(gather_points(feats, nbr + 20), c10::Error);
   EXPECT_THROW(gather_points(feats, nbr - 1 - nbr.max()), c10::Error);
+}
+
+// The fused gather − centre against the composed ATen ops (index_select, broadcast subtraction)
+// in double, forward and both gradients, at one and two threads (bit-identical to each other:
+// the scatter runs in a fixed order). 70 channels make two scatter blocks, and the sizes cross
+// the parallel thresholds.
+TEST(GatherMinusCentre, MatchesTheComposedOpsAndIsDeterministicAcrossThreads) {
+  torch::manual_seed(8);
+  const auto opt = torch::TensorOptions().dtype(torch::kDouble);
+  const torch::Tensor xyz = torch::randn({3, 300, 3}, opt);
+  const torch::Tensor centres = gather_points(xyz, farthest_point_sample(xyz, 64));
+  const torch::Tensor nbr = ball_query(xyz, centres, 0.8, 16);  // padded rows repeat an index
+  const torch::Tensor values0 = torch::randn({3, 300, 70}, opt);
+  const torch::Tensor shift0 = torch::randn({3, 64, 70}, opt);
+  const torch::Tensor dy = torch::randn({3, 64, 16, 70}, opt);
+  auto run = [&](bool fused) {
+    torch::Tensor v = values0.clone().requires_grad_(true);
+    torch::Tensor s = shift0.clone().requires_grad_(true);
+    const torch::Tensor y = fused ? gather_minus_centre(v, s, nbr)
+                                  : gather_points(v, nbr) - s.unsqueeze(2);
+    y.backward(dy);
+    return std::array<torch::Tensor, 3>{y.detach(), v.grad(), s.grad()};
+  };
+  const int saved = at::get_num_threads();
+  at::set_num_threads(1);
+  const auto ref = run(false);
+  const auto one = run(true);
+  at::set_num_threads(2);
+  const auto two = run(true);
+  at::set_num_threads(saved);
+  EXPECT_TRUE(torch::equal(one[0], ref[0]));
+  EXPECT_TRUE(torch::allclose(one[1], ref[1], 1e-12, 1e-12));
+  EXPECT_TRUE(torch::allclose(one[2], ref[2], 1e-12, 1e-12));
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(torch::equal(one[i], two[i])) << i;
+  // Only the requested gradient is computed.
+  torch::Tensor v = values0.clone().requires_grad_(true);
+  gather_minus_centre(v, shift0, nbr).backward(dy);
+  EXPECT_TRUE(torch::allclose(v.grad(), ref[1], 1e-12, 1e-12));
+}
+
+TEST(GatherMinusCentre, RejectsMismatchedShapes) {
+  const torch::Tensor values = torch::randn({2, 10, 4});
+  const torch::Tensor idx = torch::zeros({2, 3, 5}, torch::kLong);
+  EXPECT_THROW(gather_minus_centre(values, torch::randn({2, 3, 5}), idx), c10::Error);
+  EXPECT_THROW(gather_minus_centre(values, torch::randn({2, 4, 4}), idx), c10::Error);
+  EXPECT_THROW(gather_minus_centre(values, torch::randn({2, 3, 4}, torch::kDouble), idx),
+               c10::Error);
+  EXPECT_THROW(gather_minus_centre(values, torch::randn({2, 3, 4}), idx + 10), c10::Error);
+  EXPECT_EQ(gather_minus_centre(values, torch::randn({2, 3, 4}), idx).sizes(),
+            (std::vector<int64_t>{2, 3, 5, 4}));
 }
 
 // Central differences of a scalar function against autograd, element by element (double).

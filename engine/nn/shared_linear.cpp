@@ -1,4 +1,4 @@
-#include "engine/nn/row_parallel_linear.h"
+#include "engine/nn/shared_linear.h"
 
 #include <ATen/Parallel.h>
 
@@ -80,20 +80,43 @@ struct RowParallelLinear : torch::autograd::Function<RowParallelLinear> {
   }
 };
 
+// x·wᵀ as a 1×1 convolution of the channels-last (n, C_in, R/n, 1) view of the rows (see the
+// header); autograd runs the convolution's backward, also on oneDNN.
+torch::Tensor onednn_linear(const torch::Tensor& x, const torch::Tensor& w) {
+  const int64_t rows = x.size(0), cin = x.size(1), cout = w.size(0);
+  int64_t n = 16;
+  while (n > 1 && rows % n != 0) n /= 2;
+  const torch::Tensor image = x.contiguous().view({n, rows / n, 1, cin}).permute({0, 3, 1, 2});
+  const torch::Tensor out = at::conv2d(image, w.reshape({cout, cin, 1, 1}));
+  return out.permute({0, 2, 3, 1}).reshape({rows, cout});
+}
+
+void check_linear(const torch::Tensor& x, const torch::Tensor& w, const char* fn) {
+  TORCH_CHECK(x.defined() && w.defined(), fn, ": undefined input");
+  TORCH_CHECK(x.dim() == 2 && w.dim() == 2 && x.size(1) == w.size(1), fn,
+              ": x must be (R, C_in) and w (C_out, C_in), got x ", x.sizes(), " and w ",
+              w.sizes());
+  TORCH_CHECK(x.is_floating_point() && x.scalar_type() == w.scalar_type(), fn,
+              ": x and w must share one floating dtype, got ", x.scalar_type(), " and ",
+              w.scalar_type());
+  TORCH_CHECK(x.device() == w.device(), fn, ": x is on ", x.device(), " but w on ", w.device());
+}
+
 }  // namespace
 
 torch::Tensor row_parallel_linear(const torch::Tensor& x, const torch::Tensor& w) {
-  TORCH_CHECK(x.defined() && w.defined(), "row_parallel_linear: undefined input");
-  TORCH_CHECK(x.dim() == 2 && w.dim() == 2 && x.size(1) == w.size(1),
-              "row_parallel_linear: x must be (R, C_in) and w (C_out, C_in), got x ", x.sizes(),
-              " and w ", w.sizes());
-  TORCH_CHECK(x.is_floating_point() && x.scalar_type() == w.scalar_type(),
-              "row_parallel_linear: x and w must share one floating dtype, got ", x.scalar_type(),
-              " and ", w.scalar_type());
-  TORCH_CHECK(x.device() == w.device(), "row_parallel_linear: x is on ", x.device(),
-              " but w on ", w.device());
+  check_linear(x, w, "row_parallel_linear");
   // A GPU GEMM already uses the whole device.
   if (!x.device().is_cpu()) return torch::mm(x, w.t());
+  return RowParallelLinear::apply(x, w);
+}
+
+torch::Tensor shared_linear(const torch::Tensor& x, const torch::Tensor& w) {
+  check_linear(x, w, "shared_linear");
+  if (!x.device().is_cpu()) return torch::mm(x, w.t());
+  if (x.scalar_type() == torch::kFloat && at::globalContext().userEnabledMkldnn() &&
+      x.size(0) * x.size(1) * w.size(0) >= kMinMacsToSplit)
+    return onednn_linear(x, w);
   return RowParallelLinear::apply(x, w);
 }
 

@@ -1,4 +1,4 @@
-#include "engine/nn/row_parallel_linear.h"
+#include "engine/nn/shared_linear.h"
 
 #include <ATen/Parallel.h>
 #include <gtest/gtest.h>
@@ -13,10 +13,11 @@ struct Result {
   torch::Tensor y, dx, dw;
 };
 
-Result run(const torch::Tensor& x0, const torch::Tensor& w0, const torch::Tensor& dy, bool ours) {
+Result run(const torch::Tensor& x0, const torch::Tensor& w0, const torch::Tensor& dy, bool ours,
+           bool shared = false) {
   torch::Tensor x = x0.clone().requires_grad_(true);
   torch::Tensor w = w0.clone().requires_grad_(true);
-  torch::Tensor y = ours ? row_parallel_linear(x, w) : torch::mm(x, w.t());
+  torch::Tensor y = !ours ? torch::mm(x, w.t()) : shared ? shared_linear(x, w) : row_parallel_linear(x, w);
   y.backward(dy);
   return {y.detach(), x.grad(), w.grad()};
 }
@@ -74,6 +75,36 @@ TEST_F(RowParallelLinearTest, OnlyTheRequestedGradientsAreComputed) {
   EXPECT_TRUE(torch::allclose(w.grad(), x.sum(0).expand({64, 64}), 1e-3, 1e-3));
 }
 
+// float32 goes to oneDNN (a 1×1 convolution of a channels-last view): row counts divisible by 16
+// (16 images), by 2 only (2 images) and odd (one image), at one and two threads, against torch::mm
+// in double; and the same bits when run twice.
+TEST_F(RowParallelLinearTest, SharedLinearOnOneDnnMatchesMmAndIsRepeatable) {
+  torch::manual_seed(2);
+  for (int64_t rows : {4096, 4098, 4097}) {
+    const torch::Tensor x = torch::randn({rows, 67});
+    const torch::Tensor w = torch::randn({96, 67});
+    const torch::Tensor dy = torch::randn({rows, 96});
+    const Result ref = run(x.to(torch::kDouble), w.to(torch::kDouble), dy.to(torch::kDouble), false);
+    for (int threads : {1, 2}) {
+      set_torch_threads(threads);
+      const Result a = run(x, w, dy, true, true), b = run(x, w, dy, true, true);
+      EXPECT_TRUE(torch::allclose(a.y.to(torch::kDouble), ref.y, 1e-4, 1e-3)) << rows << " " << threads;
+      EXPECT_TRUE(torch::allclose(a.dx.to(torch::kDouble), ref.dx, 1e-4, 1e-3)) << rows << " " << threads;
+      EXPECT_TRUE(torch::allclose(a.dw.to(torch::kDouble), ref.dw, 1e-4, 1e-2)) << rows << " " << threads;
+      EXPECT_TRUE(torch::equal(a.y, b.y) && torch::equal(a.dx, b.dx) && torch::equal(a.dw, b.dw))
+          << rows << " " << threads;
+    }
+  }
+  // float64 takes the row-split path: within double rounding of torch::mm.
+  set_torch_threads(2);
+  const torch::Tensor x = torch::randn({4097, 48}, torch::kDouble);
+  const torch::Tensor w = torch::randn({40, 48}, torch::kDouble);
+  const torch::Tensor dy = torch::randn({4097, 40}, torch::kDouble);
+  const Result got = run(x, w, dy, true, true), ref = run(x, w, dy, false);
+  EXPECT_TRUE(torch::allclose(got.y, ref.y, 1e-12, 1e-12));
+  EXPECT_TRUE(torch::allclose(got.dw, ref.dw, 1e-12, 1e-10));
+}
+
 TEST(RowParallelLinear, RejectsMismatchedInputs) {
   auto message = [](const torch::Tensor& x, const torch::Tensor& w) -> std::string {
     try {
@@ -90,6 +121,13 @@ TEST(RowParallelLinear, RejectsMismatchedInputs) {
   EXPECT_NE(message(torch::rand({4, 3}), torch::rand({2, 3}, torch::kDouble)).find("dtype"),
             std::string::npos);
   EXPECT_NE(message(torch::Tensor(), torch::rand({2, 3})).find("undefined"), std::string::npos);
+  try {
+    shared_linear(torch::rand({4, 3}), torch::rand({2, 5}));
+    ADD_FAILURE() << "shared_linear accepted mismatched widths";
+  } catch (const c10::Error& e) {
+    EXPECT_NE(std::string(e.what_without_backtrace()).find("shared_linear: x must be (R, C_in)"),
+              std::string::npos);
+  }
 }
 
 }  // namespace
