@@ -43,8 +43,8 @@
 // points minus their centre is one fused op each way (gather_minus_centre, pointnet2_ops.h) and
 // BatchNorm + ReLU are fused (batch_norm_relu.h; on a stage's last layer with the max over K).
 // In eval mode without grad, forward runs encoder_inference.h instead: each
-// cloud on one thread, BatchNorm folded, register-tiled kernels per neighbourhood (3-4x the
-// composed path for the small preset, ~2x for the paper's). FPS and ball query are the same
+// cloud on one thread, BatchNorm folded, register-tiled kernels per neighbourhood (2.1-2.6x the
+// composed path for the small preset, 1.6-1.7x for the paper's). FPS and ball query are the same
 // kernels on both paths (cloud_kernels.h, ISA-dispatched), so both pick the same neighbours.
 // Throughput and memory, measured with `reorient bench encoder`: docs/benchmarks.md.
 //
