@@ -32,7 +32,7 @@ namespace reorient::nn {
 /// Differentiable in x and w. On a GPU it is torch::mm(x, wᵀ).
 torch::Tensor shared_linear(const torch::Tensor& x, const torch::Tensor& w);
 
-/// The OpenBLAS row-split path alone, whatever the dtype (tests and benchmarks compare it).
+/// The OpenBLAS row-split path alone, whatever the dtype (the tests compare both paths).
 torch::Tensor row_parallel_linear(const torch::Tensor& x, const torch::Tensor& w);
 
 }  // namespace reorient::nn
