@@ -56,9 +56,14 @@ void check_indices(const torch::Tensor& idx, const torch::Tensor& values, const 
 
 // Elements of work below which a parallel_for chunk is not worth a thread hand-off.
 constexpr int64_t kMinElementsPerTask = 1 << 15;
-// Channels per backward scatter task: a cache line's worth of rows at a time, split finely
-// enough for two or more threads to share a small batch.
+// Channels per backward scatter task: a few cache lines of each row, split finely enough for
+// two or more threads to share a small batch.
 constexpr int64_t kScatterChannels = 64;
+
+// parallel_for grain over the (cloud, centre) rows of k neighbours × c channels each.
+int64_t row_grain(int64_t k, int64_t c) {
+  return std::max<int64_t>(1, kMinElementsPerTask / std::max<int64_t>(1, k * c));
+}
 
 struct GatherMinusCentre : torch::autograd::Function<GatherMinusCentre> {
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& values,
@@ -71,7 +76,7 @@ struct GatherMinusCentre : torch::autograd::Function<GatherMinusCentre> {
     const int64_t batch = v.size(0), n = v.size(1), c = v.size(2);
     const int64_t m = i.size(1), k = i.size(2);
     torch::Tensor out = torch::empty({batch, m, k, c}, v.options());
-    const int64_t grain = std::max<int64_t>(1, kMinElementsPerTask / std::max<int64_t>(1, k * c));
+    const int64_t grain = row_grain(k, c);
     AT_DISPATCH_FLOATING_TYPES(v.scalar_type(), "gather_minus_centre", [&] {
       const scalar_t* pv = v.data_ptr<scalar_t>();
       const scalar_t* ps = s.data_ptr<scalar_t>();
@@ -106,8 +111,7 @@ struct GatherMinusCentre : torch::autograd::Function<GatherMinusCentre> {
         // d shift[row] = −Σ_j g[row, j]
         d_shift = torch::empty({batch, m, c}, g.options());
         scalar_t* pd = d_shift.data_ptr<scalar_t>();
-        const int64_t grain = std::max<int64_t>(1, kMinElementsPerTask / std::max<int64_t>(1, k * c));
-        at::parallel_for(0, batch * m, grain, [&](int64_t lo, int64_t hi) {
+        at::parallel_for(0, batch * m, row_grain(k, c), [&](int64_t lo, int64_t hi) {
           for (int64_t row = lo; row < hi; ++row) {
             scalar_t* d = pd + row * c;
             for (int64_t ch = 0; ch < c; ++ch) d[ch] = 0;
