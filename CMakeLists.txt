@@ -36,6 +36,12 @@ find_library(REORIENT_GLES_LIB GLESv2 REQUIRED)
 find_package(Bullet REQUIRED)
 set(REORIENT_BULLET_INCLUDE /usr/include/bullet)
 set(REORIENT_BULLET_LIBS BulletDynamics BulletCollision LinearMath)
+# PCL (Debian libpcl-dev) for the registration baselines' pose estimator (engine/perception/):
+# only its registration stack is linked, not the visualisation libraries its config lists.
+find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search features registration filters)
+set(REORIENT_PCL_LIBS ${PCL_REGISTRATION_LIBRARIES} ${PCL_FEATURES_LIBRARIES} ${PCL_FILTERS_LIBRARIES}
+    ${PCL_SAMPLE_CONSENSUS_LIBRARIES} ${PCL_SEARCH_LIBRARIES} ${PCL_KDTREE_LIBRARIES}
+    ${PCL_OCTREE_LIBRARIES} ${PCL_COMMON_LIBRARIES} FLANN::FLANN)
 
 # --- the engine: one static library per module, dependencies pointing one way ---------------
 # Dependencies point one way (docs/architecture.md): core <- geometry <- plot <- assets <- render,
@@ -47,6 +53,8 @@ target_compile_definitions(reorient_core PUBLIC REORIENT_VERSION="${PROJECT_VERS
 reorient_module(geometry DEPS reorient_core)
 reorient_module(assets DEPS reorient_geometry reorient_plot ${OpenCV_LIBS})
 reorient_module(plot DEPS reorient_core ${OpenCV_LIBS})
+reorient_module(perception DEPS reorient_assets ${REORIENT_PCL_LIBS})
+target_include_directories(reorient_perception PRIVATE ${PCL_INCLUDE_DIRS})
 reorient_module(nn DEPS reorient_geometry ${TORCH_LIBRARIES})
 # The per-cloud kernels (engine/nn/cloud_kernels.h) are built once per ISA path inside the file;
 # FPS and ball query must round their distances as the scalar reference does (no FMA
@@ -68,7 +76,7 @@ reorient_module(learn DEPS reorient_nn reorient_assets reorient_plot PkgConfig::
 reorient_module(eval DEPS reorient_learn reorient_sim)
 reorient_module(diagnostics DEPS reorient_eval)
 reorient_module(scene DEPS reorient_render reorient_sim)
-reorient_module(jobs DEPS reorient_eval reorient_diagnostics reorient_scene)
+reorient_module(jobs DEPS reorient_eval reorient_diagnostics reorient_scene reorient_perception)
 # libtorch's headers, parsed once (engine/pch.h) for the modules whose files include them. The
 # hand-vectorised kernels, compiled with their own floating-point options, parse theirs.
 add_library(reorient_engine_pch OBJECT ${CMAKE_SOURCE_DIR}/engine/pch.cpp)
