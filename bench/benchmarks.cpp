@@ -61,6 +61,15 @@ const std::vector<Benchmark>& all() {
        "  a mini-batch of fused clouds) and clouds/s of acting (no grad, one per env), per preset,\n"
        "  against the small frozen encoder's inference per cloud in the same run",
        bench_student},
+      {"estimator",
+       "reorient bench estimator [--objects rubiks_cube,peach,pear,tuna_can]\n"
+       "                         [--refinements point_to_plane,gicp] [--envs 8] [--steps 120]\n"
+       "                         [--global-every 10] [--threads 1] [--sensor points|render]\n"
+       "                         [--checkpoint models/policy_teacher_small/policy_best.pt]\n"
+       "  the registration baselines' pose estimator on in-hand 1024-row clouds of a teacher's\n"
+       "  motion: rotation error (full and modulo symmetry), translation error and ms per\n"
+       "  estimate for global registration alone, global + each refinement, and tracking",
+       bench_estimator},
   };
   return list;
 }

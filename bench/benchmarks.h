@@ -50,5 +50,6 @@ int bench_sim(const std::vector<std::string>& args);
 int bench_vision(const std::vector<std::string>& args);
 int bench_train(const std::vector<std::string>& args);
 int bench_student(const std::vector<std::string>& args);
+int bench_estimator(const std::vector<std::string>& args);
 
 }  // namespace reorient::bench

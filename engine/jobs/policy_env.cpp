@@ -59,6 +59,17 @@ PolicyEnv make_policy_env(PolicyMethod method, const EnvPoolConfig& env_cfg,
   return p;
 }
 
+PolicyEnv make_estimator_policy_env(const EnvPoolConfig& env_cfg, VisionConfig vision,
+                                    const perception::PoseEstimatorConfig& estimator,
+                                    const std::string& path) {
+  if (vision.num_points == 0) vision.num_points = 1024;
+  PolicyEnv p;
+  p.estimated = std::make_unique<EstimatorVecEnv>(env_cfg, vision, estimator, /*substitute=*/true,
+                                                  path, "config.vision");
+  p.input = std::make_unique<learn::IdentityActorInput>(p.estimated->spec(), "teacher");
+  return p;
+}
+
 PolicyInputs policy_inputs_of(const json& meta, const std::string& checkpoint,
                               const std::string& encoder_override, const VisionConfig& vision,
                               const std::vector<std::string>& objects, RunContext& ctx) {

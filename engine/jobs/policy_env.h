@@ -10,6 +10,7 @@
 
 #include "engine/core/config.h"
 #include "engine/core/run_context.h"
+#include "engine/jobs/estimator_vec_env.h"
 #include "engine/jobs/sim_vec_env.h"
 #include "engine/jobs/vision_vec_env.h"
 #include "engine/learn/ppo_actor_input.h"
@@ -41,13 +42,20 @@ nn::PointNet2Encoder load_frozen_encoder(const std::string& path, const std::str
 struct PolicyEnv {
   std::unique_ptr<SimVecEnv> sim;
   std::unique_ptr<VisionVecEnv> vision;
+  std::unique_ptr<EstimatorVecEnv> estimated;  ///< the teacher on estimated poses
   std::unique_ptr<learn::ActorInput> input;
   learn::FrozenEncoderActorInput* ours = nullptr;
 
-  learn::VecEnv& env() { return sim ? static_cast<learn::VecEnv&>(*sim) : *vision; }
-  EnvPool& pool() { return sim ? sim->pool() : vision->pool(); }
+  learn::VecEnv& env() {
+    if (sim) return *sim;
+    if (estimated) return *estimated;
+    return *vision;
+  }
+  EnvPool& pool() { return sim ? sim->pool() : estimated ? estimated->pool() : vision->pool(); }
   /// The current state's observations without stepping (after a change between steps).
-  learn::VecStep observe() { return sim ? sim->observe() : vision->observe(); }
+  learn::VecStep observe() {
+    return sim ? sim->observe() : estimated ? estimated->observe() : vision->observe();
+  }
 };
 
 /// `encoder` (null for the teacher) is shared, not copied: every input built on it is frozen.
@@ -55,6 +63,12 @@ struct PolicyEnv {
 PolicyEnv make_policy_env(PolicyMethod method, const EnvPoolConfig& env_cfg,
                           const VisionConfig& vision, const nn::PointNet2Encoder& encoder,
                           const std::string& encoder_path, const std::string& path);
+
+/// The teacher's env with the object pose fields of its actor observation estimated from the
+/// cameras (engine/jobs/estimator_vec_env.h); `vision.num_points` 0 means 1024.
+PolicyEnv make_estimator_policy_env(const EnvPoolConfig& env_cfg, VisionConfig vision,
+                                    const perception::PoseEstimatorConfig& estimator,
+                                    const std::string& path);
 
 /// The method of a policy checkpoint and, for "ours", the encoder it was trained with (its
 /// header's, or `encoder_override` when given, which must have the same architecture and weights

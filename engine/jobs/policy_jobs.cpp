@@ -293,8 +293,14 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
                         "policy " + cfg.checkpoint + " (method " + enum_name(method) +
                             ") reads the 'proprio' layout, got '" +
                             std::string(enum_name(env_cfg.actor_layout)) + "'");
+    const bool estimated = cfg.pose_source == PoseSource::kEstimator;
+    if (estimated && method != PolicyMethod::kTeacher)
+      throw ConfigError("config.pose_source",
+                        "\"estimator\" replaces a teacher's object pose; policy " +
+                            cfg.checkpoint + " is method " + enum_name(method));
     PolicyEnv penv =
-        make_policy_env(method, env_cfg, vision, encoder, encoder_path, "config.env");
+        estimated ? make_estimator_policy_env(env_cfg, cfg.vision, cfg.estimator, "config.env")
+                  : make_policy_env(method, env_cfg, vision, encoder, encoder_path, "config.env");
     learn::VecEnv& env = penv.env();
     const auto spec = env.spec();
     policy.check(penv);
@@ -372,6 +378,17 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
     o.add(episodes);
     json r = {{"object", object}};
     r.update(o.protocol_json());
+    if (penv.estimated) {
+      r["pose_estimates"] = summarise_estimates(penv.estimated->records());
+      const json& pe = r["pose_estimates"];
+      char line[200];
+      std::snprintf(line, sizeof line,
+                    ": pose estimates: rotation error median %.3f rad (%.3f modulo symmetry), "
+                    "%.1f ms each",
+                    pe["rot_err"]["median"].get<double>(), pe["rot_err_sym"]["median"].get<double>(),
+                    pe["ms_per_estimate"]["mean"].get<double>());
+      ctx.log(object + line);
+    }
     if (!written.empty()) {
       json v = json::array();
       for (int k = 0; k < video_trials; ++k) {
@@ -397,6 +414,7 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
   }
   json report = {{"checkpoint", cfg.checkpoint},
                  {"method", enum_name(method)},
+                 {"pose_source", enum_name(cfg.pose_source)},
                        {"protocol", {{"trials_per_object", cfg.trials},
                                      {"actions", cfg.actions == EvalActions::kStochastic
                                                      ? "stochastic (sampled from the policy)"

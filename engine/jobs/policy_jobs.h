@@ -46,6 +46,7 @@
 #include "engine/learn/ppo_config.h"
 #include "engine/learn/student_policy.h"
 #include "engine/jobs/policy_env.h"
+#include "engine/perception/pose_estimator.h"
 #include "engine/scene/vision_observer.h"
 #include "engine/sim/env_pool.h"
 #include "engine/sim/goal_curriculum.h"
@@ -148,6 +149,10 @@ struct PolicyTrainJobConfig {
   void validate(const std::string& path) const;
 };
 
+/// Where a teacher's object pose fields come from at test time.
+enum class PoseSource { kSim, kEstimator };
+REORIENT_ENUM_NAMES(PoseSource, {PoseSource::kSim, "sim"}, {PoseSource::kEstimator, "estimator"})
+
 struct PolicyEvalJobConfig {
   std::string checkpoint;
   std::vector<std::string> objects = {"rubiks_cube"};
@@ -164,11 +169,17 @@ struct PolicyEvalJobConfig {
   /// "ours" policies: empty = the encoder recorded in the policy's checkpoint.
   PolicyEncoderConfig encoder;
   VisionConfig vision;
+  PoseSource pose_source = PoseSource::kSim;
+  perception::PoseEstimatorConfig estimator;
 
   template <class V>
   void visit(V& v) {
     v("checkpoint", checkpoint, "policy checkpoint (policy.pt of policy.train)",
       Rule().non_empty().path());
+    v("pose_source", pose_source,
+      "teachers: \"sim\" (the simulator's object pose) or \"estimator\" (registered from the "
+      "cameras' cloud each step; the goal stays ground truth)");
+    v("estimator", estimator, "pose_source \"estimator\": the registration pipeline");
     v("encoder", encoder,
       "\"ours\" policies: the frozen encoder (empty: the one the policy was trained with)");
     v("vision", vision, "\"ours\" policies: cameras, sensor and clouds");

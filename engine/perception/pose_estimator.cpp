@@ -10,15 +10,15 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_representation.h>
 #include <pcl/point_types.h>
-#include <pcl/registration/correspondence_estimation.h>
 #include <pcl/registration/gicp.h>
-#include <pcl/registration/icp.h>
 #include <pcl/registration/sample_consensus_prerejective.h>
+#include <pcl/registration/transformation_estimation_point_to_plane_lls.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <mutex>
 #include <stdexcept>
 
@@ -54,14 +54,12 @@ double now_s() {
 class ColourRepresentation : public pcl::PointRepresentation<P> {
  public:
   explicit ColourRepresentation(float weight) : weight_(weight) {
-    nr_dimensions_ = weight > 0 ? 6 : 3;
+    nr_dimensions_ = 6;
     trivial_ = false;
   }
   void copyToFloatArray(const P& p, float* out) const override {
     out[0] = p.x, out[1] = p.y, out[2] = p.z;
-    if (nr_dimensions_ == 6) {
-      out[3] = weight_ * p.r / 255.f, out[4] = weight_ * p.g / 255.f, out[5] = weight_ * p.b / 255.f;
-    }
+    out[3] = weight_ * p.r / 255.f, out[4] = weight_ * p.g / 255.f, out[5] = weight_ * p.b / 255.f;
   }
 
  private:
@@ -87,14 +85,16 @@ Cloud::Ptr to_pcl(const PointCloud& in, const Eigen::Vector3f& shift) {
 
 /// Voxel grid (averages xyz and colour), then normals over `radius`, each turned away from the
 /// cloud's centroid (the benchmark objects are convex enough for that to mean outward).
-Cloud::Ptr prepare(const Cloud::Ptr& raw, double voxel, double normal_radius) {
+/// Without `normals` (tracking: point-to-plane reads the model's normals only) the voxel grid
+/// alone.
+Cloud::Ptr prepare(const Cloud::Ptr& raw, double voxel, double normal_radius, bool normals = true) {
   Cloud::Ptr down(new Cloud);
   pcl::VoxelGrid<P> grid;
   grid.setInputCloud(raw);
   grid.setLeafSize(float(voxel), float(voxel), float(voxel));
   grid.setDownsampleAllData(true);
   grid.filter(*down);
-  if (down->size() < 3) return down;
+  if (down->size() < 3 || !normals) return down;
   pcl::NormalEstimation<P, P> ne;
   ne.setInputCloud(down);
   ne.setSearchMethod(pcl::search::KdTree<P>::Ptr(new pcl::search::KdTree<P>));
@@ -152,7 +152,6 @@ Eigen::Isometry3d isometry(const Eigen::Matrix4f& m) {
 struct PoseEstimator::Impl {
   Cloud::Ptr model;  ///< object frame, downsampled, with normals
   Features::Ptr model_features;
-  pcl::KdTreeFLANN<P> model_tree;  ///< in the colour metric
   std::shared_ptr<ColourRepresentation> rep;
   std::uint64_t seed = 1;
 
@@ -160,36 +159,56 @@ struct PoseEstimator::Impl {
     Cloud::Ptr cloud;       ///< centred at `centre`
     Eigen::Vector3f centre;
   };
-  Observed observe(const PointCloud& in, const PoseEstimatorConfig& c) const {
+  Observed observe(const PointCloud& in, const PoseEstimatorConfig& c, bool normals) const {
     Observed o;
     o.centre = in.empty() ? Eigen::Vector3f::Zero() : centroid(in);
-    o.cloud = prepare(to_pcl(in, o.centre), c.voxel_m, c.normal_radius_m);
+    o.cloud = prepare(to_pcl(in, o.centre), c.voxel_m, c.normal_radius_m, normals);
     return o;
   }
 
   /// Fitness and inlier rmse of `t` (centred observed -> object).
   void score(const Cloud& obs, const Eigen::Matrix4f& t, double threshold, PoseEstimate* e) const {
     Cloud moved;
-    pcl::transformPointCloudWithNormals(obs, moved, t);
-    pcl::Indices idx(1);
-    std::vector<float> d2(1);
+    pcl::transformPointCloud(obs, moved, t);
+    std::vector<int> idx;
+    std::vector<float> d2;
+    nearest(moved, &idx, &d2);
     long inliers = 0;
     double sq = 0;
-    for (const P& p : moved) {
-      if (model_tree.nearestKSearch(p, 1, idx, d2) < 1) continue;
-      if (d2[0] > threshold * threshold) continue;
+    for (std::size_t i = 0; i < moved.size(); ++i) {
+      if (d2[i] > threshold * threshold) continue;
       ++inliers;
-      sq += ((*model)[idx[0]].getVector3fMap() - p.getVector3fMap()).squaredNorm();
+      sq += ((*model)[std::size_t(idx[i])].getVector3fMap() - moved[i].getVector3fMap())
+                .squaredNorm();
     }
     e->fitness = moved.empty() ? 0.0 : double(inliers) / double(moved.size());
     e->rmse = inliers > 0 ? std::sqrt(sq / double(inliers)) : 0.0;
   }
 
+  /// The nearest model point of every point of `cloud` in the colour metric, as one FLANN
+  /// query batch. (PCL's per-point searches enter an OpenMP region per query, whose start and
+  /// end were half of a tracking step's time on this VM.)
+  void nearest(const Cloud& cloud, std::vector<int>* idx, std::vector<float>* d2) const {
+    const std::size_t n = cloud.size();
+    std::vector<float> q(n * std::size_t(dims));
+    for (std::size_t i = 0; i < n; ++i) rep->copyToFloatArray(cloud[i], q.data() + i * dims);
+    idx->assign(n, -1);
+    d2->assign(n, std::numeric_limits<float>::infinity());
+    if (n == 0) return;
+    std::vector<std::size_t> found(n);
+    flann::Matrix<float> queries(q.data(), n, std::size_t(dims));
+    flann::Matrix<std::size_t> indices(found.data(), n, 1);
+    flann::Matrix<float> dists(d2->data(), n, 1);
+    flann::SearchParams params(-1, 0.f);  // exact search
+    index->knnSearch(queries, indices, dists, 1, params);
+    for (std::size_t i = 0; i < n; ++i) (*idx)[i] = static_cast<int>(found[i]);
+  }
+
   /// The refinement from `guess` (centred observed -> object); false when it diverged.
   bool refine(const Cloud::Ptr& obs, const PoseEstimatorConfig& c, double max_distance,
               const Eigen::Matrix4f& guess, Eigen::Matrix4f* out) const {
-    Cloud aligned;
     if (c.refinement == Refinement::kGicp) {
+      Cloud aligned;
       pcl::GeneralizedIterativeClosestPoint<P, P> gicp;
       gicp.setInputSource(obs);
       gicp.setInputTarget(model);
@@ -202,23 +221,37 @@ struct PoseEstimator::Impl {
       *out = gicp.getFinalTransformation();
       return true;
     }
-    pcl::IterativeClosestPointWithNormals<P, P> icp;
-    auto ce = pcl::make_shared<pcl::registration::CorrespondenceEstimation<P, P>>();
-    ce->setPointRepresentation(rep);
-    icp.setCorrespondenceEstimation(ce);
-    icp.setEnforceSameDirectionNormals(false);
-    icp.setInputSource(obs);
-    icp.setInputTarget(model);
-    icp.setMaxCorrespondenceDistance(max_distance);
-    icp.setMaximumIterations(c.icp_iterations);
-    icp.setTransformationEpsilon(1e-8);
-    icp.setTransformationRotationEpsilon(1.0 - 1e-9);
-    icp.setEuclideanFitnessEpsilon(1e-10);
-    icp.align(aligned, guess);
-    if (!icp.hasConverged()) return false;
-    *out = icp.getFinalTransformation();
+    // Point-to-plane ICP: correspondences in the colour metric within max_distance, each step
+    // solved by PCL's linearised point-to-plane estimator on the model's normals. Converged when
+    // a step moves less than 0.1 mm and 1 mrad.
+    pcl::registration::TransformationEstimationPointToPlaneLLS<P, P> solve;
+    Eigen::Matrix4f t = guess;
+    Cloud moved;
+    std::vector<int> idx;
+    std::vector<float> d2;
+    pcl::Correspondences corr;
+    const float max_d2 = float(max_distance * max_distance);
+    for (int it = 0; it < c.icp_iterations; ++it) {
+      pcl::transformPointCloud(*obs, moved, t);
+      nearest(moved, &idx, &d2);
+      corr.clear();
+      for (std::size_t i = 0; i < moved.size(); ++i)
+        if (d2[i] <= max_d2) corr.emplace_back(int(i), idx[i], d2[i]);
+      if (corr.size() < 6) return false;
+      Eigen::Matrix4f step;
+      solve.estimateRigidTransformation(moved, *model, corr, step);
+      if (!step.allFinite()) return false;
+      t = step * t;
+      const double angle = Eigen::AngleAxisd(step.topLeftCorner<3, 3>().cast<double>()).angle();
+      if (angle < 1e-3 && step.topRightCorner<3, 1>().norm() < 1e-4) break;
+    }
+    *out = t;
     return true;
   }
+
+  static constexpr int dims = 6;
+  std::vector<float> index_data;  ///< the model in the colour metric, row-major (n, 6)
+  std::unique_ptr<flann::Index<flann::L2_Simple<float>>> index;
 };
 
 PoseEstimator::PoseEstimator(const Mesh& mesh, const PoseEstimatorConfig& config,
@@ -233,8 +266,14 @@ PoseEstimator::PoseEstimator(const Mesh& mesh, const PoseEstimatorConfig& config
   impl_->model_features =
       features_of(impl_->model, config.feature_radius_m, config.feature_colour_weight);
   impl_->rep = std::make_shared<ColourRepresentation>(float(config.colour_weight));
-  impl_->model_tree.setPointRepresentation(impl_->rep);
-  impl_->model_tree.setInputCloud(impl_->model);
+  const std::size_t m = impl_->model->size();
+  impl_->index_data.resize(m * Impl::dims);
+  for (std::size_t i = 0; i < m; ++i)
+    impl_->rep->copyToFloatArray((*impl_->model)[i], impl_->index_data.data() + i * Impl::dims);
+  impl_->index = std::make_unique<flann::Index<flann::L2_Simple<float>>>(
+      flann::Matrix<float>(impl_->index_data.data(), m, Impl::dims),
+      flann::KDTreeSingleIndexParams(15));
+  impl_->index->buildIndex();
 }
 
 PoseEstimator::~PoseEstimator() = default;
@@ -266,7 +305,7 @@ PoseEstimate PoseEstimator::global(const PointCloud& observed, std::uint64_t see
   const double t0 = now_s();
   PoseEstimate e;
   const PoseEstimatorConfig& c = config_;
-  const Impl::Observed o = impl_->observe(observed, c);
+  const Impl::Observed o = impl_->observe(observed, c, /*normals=*/true);
   e.points = int(o.cloud->size());
   auto fail = [&](std::string why) {
     e.ok = false;
@@ -322,7 +361,8 @@ PoseEstimate PoseEstimator::refine(const PointCloud& observed, const Eigen::Isom
   const double t0 = now_s();
   PoseEstimate e;
   const PoseEstimatorConfig& c = config_;
-  const Impl::Observed o = impl_->observe(observed, c);
+  const Impl::Observed o =
+      impl_->observe(observed, c, /*normals=*/false);
   e.points = int(o.cloud->size());
   if (e.points < c.min_points) {
     e.failure = std::to_string(e.points) + " observed points after the voxel grid (fewer than " +

@@ -317,6 +317,21 @@ void EnvData::observe(const ReorientTask& task, ObsParts* parts, bool noisy) con
   if (noisy) add_actor_noise(task, parts);
 }
 
+void write_object_pose_fields(const ReorientTask& task, const Eigen::Quaterniond& goal,
+                              const Eigen::Isometry3d& object, float* teacher_row) {
+  const Eigen::Isometry3d inv = task.hand_frame().inverse();
+  const Quaterniond r_inv(inv.rotation());
+  const Vector3d p_obj = inv * object.translation();
+  const Quaterniond q_obj = r_inv * Quaterniond(object.rotation());
+  const Vector3d p_goal = inv * task.p_ref();
+  const Quaterniond q_goal = r_inv * goal;
+  const ObsLayout& t = teacher_layout();
+  put(teacher_row + t.offset(ObsPart::kObjectPos), p_obj);
+  put(teacher_row + t.offset(ObsPart::kObjectQuat), q_obj);
+  put(teacher_row + t.offset(ObsPart::kRelPos), q_goal.conjugate() * (p_obj - p_goal));
+  put(teacher_row + t.offset(ObsPart::kRelQuat), q_obj * q_goal.conjugate());
+}
+
 void EnvData::add_actor_noise(const ReorientTask& task, ObsParts* parts) const {
   // Actor noise over the teacher layout (proprio is its prefix).
   const double std = task.config().randomization.obs_noise_std;

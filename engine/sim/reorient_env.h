@@ -68,6 +68,13 @@ class ReorientTask {
   Eigen::VectorXd act_lo_, act_hi_;
 };
 
+/// The teacher layout's object-pose fields (object_pos, object_quat, rel_pos, rel_quat) computed
+/// as EnvData::observe does, from `object` (a world pose, e.g. an estimate: the registration
+/// baselines) instead of the simulator's; written into `teacher_row` (teacher_layout().size()
+/// floats). Every other field, the goal's included, is left as it is.
+void write_object_pose_fields(const ReorientTask& task, const Eigen::Quaterniond& goal,
+                              const Eigen::Isometry3d& object, float* teacher_row);
+
 struct StepInfo {
   double reward = 0;
   double goal_dist = 0, rot_dist = 0;

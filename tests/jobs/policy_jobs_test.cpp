@@ -704,5 +704,43 @@ TEST(PolicyJobs, ShippedTeacherAndStudentEvaluate) {
   }
 }
 
+TEST(PolicyJobs, TeacherEvaluatesOnEstimatedPosesAndOthersAreRefused) {
+  const auto& r = builtin_registry();
+  json spec = json::parse(
+      read_file(fs::path(REORIENT_SOURCE_DIR) / "configs/policy_eval_teacher_small.json"));
+  json& c = spec["config"];
+  c["checkpoint"] = (fs::path(REORIENT_SOURCE_DIR) / c["checkpoint"].get<std::string>()).string();
+  c["trials"] = 2;
+  c["video_trials"] = 0;
+  c["frame_every"] = 0;
+  c["pose_source"] = "estimator";
+  MemoryContext ctx(fs::temp_directory_path() / "reorient_estimator_policy_eval");
+  r.find("policy.eval")->run(r.validate(spec).config, ctx);
+  EXPECT_EQ(ctx.summary_json["pose_source"], "estimator");
+  const json& o = ctx.summary_json["objects"][0];
+  EXPECT_EQ(o["trials"], 2);
+  const json& pe = o["pose_estimates"];
+  EXPECT_GT(pe["estimates"].get<int>(), 2);
+  EXPECT_GT(pe["substituted_rate"].get<double>(), 0.5);
+  // The cube is tracked within a few degrees from its colours.
+  EXPECT_LT(pe["rot_err"]["median"].get<double>(), 0.1);
+  EXPECT_LT(pe["trans_err_mm"]["median"].get<double>(), 5.0);
+
+  // A policy that reads clouds has no pose fields to replace.
+  json student = json::parse(
+      read_file(fs::path(REORIENT_SOURCE_DIR) / "configs/policy_eval_student_small.json"));
+  json& sc = student["config"];
+  sc["checkpoint"] = (fs::path(REORIENT_SOURCE_DIR) / sc["checkpoint"].get<std::string>()).string();
+  sc["trials"] = 1;
+  sc["pose_source"] = "estimator";
+  MemoryContext sctx(fs::temp_directory_path() / "reorient_estimator_student_eval");
+  try {
+    r.find("policy.eval")->run(r.validate(student).config, sctx);
+    ADD_FAILURE() << "a student with pose_source estimator was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("pose_source"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace reorient

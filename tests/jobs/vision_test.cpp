@@ -10,7 +10,9 @@
 
 #include "engine/assets/objects.h"
 #include "engine/assets/shadow_hand.h"
+#include "engine/jobs/estimator_vec_env.h"
 #include "engine/jobs/registry.h"
+#include "engine/sim/observations.h"
 #include "engine/learn/checkpoint.h"
 #include "engine/learn/frozen_encoder_input.h"
 #include "engine/render/egl_context.h"
@@ -355,6 +357,57 @@ TEST(VisionObserver, RejectsAnUnresolvedPointCount) {
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.field(), "config.vision.num_points");
   }
+}
+
+TEST(EstimatorVecEnv, SubstitutionChangesExactlyTheTeachersPoseFields) {
+  EnvPoolConfig c;
+  c.num_envs = 3;
+  c.actor_layout = ActorLayout::kTeacher;
+  c.seed = 4;
+  VisionConfig v = config(SensorKind::kPoints, 1024);
+  SimVecEnv truth(c);
+  EstimatorVecEnv est(c, v, perception::PoseEstimatorConfig{}, /*substitute=*/true);
+  EstimatorVecEnv side(c, v, perception::PoseEstimatorConfig{}, /*substitute=*/false);
+  learn::VecStep a = truth.reset(), b = est.reset(), s = side.reset();
+  const ObsLayout& t = teacher_layout();
+  std::vector<bool> pose_col(std::size_t(t.size()), false);
+  for (ObsPart p : {ObsPart::kObjectPos, ObsPart::kObjectQuat, ObsPart::kRelPos, ObsPart::kRelQuat})
+    for (int i = 0; i < obs_part_size(p); ++i) pose_col[std::size_t(t.offset(p) + i)] = true;
+  torch::manual_seed(2);
+  for (int step = 0; step < 4; ++step) {
+    // Every column but the pose fields is the simulator's; the critic is untouched; without
+    // substitution the actor is the simulator's too.
+    EXPECT_TRUE(torch::equal(a.critic_obs, b.critic_obs));
+    EXPECT_TRUE(torch::equal(a.actor_obs, s.actor_obs));
+    const torch::Tensor diff = (a.actor_obs - b.actor_obs).abs();
+    for (int col = 0; col < t.size(); ++col) {
+      const double d = diff.select(1, col).max().item<double>();
+      if (!pose_col[std::size_t(col)]) EXPECT_EQ(d, 0.0) << "column " << col;
+      else EXPECT_LT(d, 0.05) << "column " << col;  // a good estimate, not the truth itself
+    }
+    EXPECT_GT(diff.sum().item<double>(), 0.0);
+    const torch::Tensor actions = torch::rand({3, 20}) * 0.4 - 0.2;
+    a = truth.step(actions), b = est.step(actions), s = side.step(actions);
+  }
+  ASSERT_EQ(est.records().size(), std::size_t(3 * 5));
+  for (const EstimateRecord& r : est.records()) {
+    EXPECT_TRUE(r.substituted);
+    EXPECT_LT(r.rot_err, 0.1);
+  }
+  // The truth written through the same function gives back the simulator's fields.
+  torch::Tensor row = a.actor_obs[0].clone();
+  write_object_pose_fields(truth.pool().task(), truth.pool().env(0).goal(),
+                           truth.pool().env(0).poses().object, row.data_ptr<float>());
+  EXPECT_TRUE(torch::allclose(row, a.actor_obs[0], 0, 1e-6));
+}
+
+TEST(EstimatorVecEnv, RefusesTheProprioLayout) {
+  EnvPoolConfig c;
+  c.num_envs = 1;
+  c.actor_layout = ActorLayout::kProprio;
+  EXPECT_THROW(EstimatorVecEnv(c, config(SensorKind::kPoints, 256),
+                               perception::PoseEstimatorConfig{}, true),
+               ConfigError);
 }
 
 }  // namespace
