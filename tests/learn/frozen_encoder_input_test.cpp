@@ -5,6 +5,9 @@
 #include <filesystem>
 
 #include "engine/core/error.h"
+#include "engine/core/rng.h"
+#include "engine/geometry/so3.h"
+#include "engine/learn/flow_features.h"
 #include "engine/learn/ppo_runner.h"
 
 namespace reorient::learn {
@@ -165,6 +168,49 @@ TEST(FrozenEncoderInput, RejectsAnotherLayoutOrCloudsOfAnotherSize) {
   VecStep no_clouds = env.reset();
   no_clouds.clouds = CloudObs{};
   EXPECT_THROW(input.features(no_clouds), RunError);
+}
+
+TEST(FlowFeatures, FlowIsTheAnalyticDisplacementOfAKnownTransform) {
+  // Points of an object seen at pose C; the goal pose G. Moving each point by the flow must put
+  // it where the same object point sits at G: x + flow = G C^-1 x.
+  Rng rng(3);
+  const int E = 2, N = 50;
+  torch::Tensor rc = torch::zeros({E, 3, 3}, torch::kFloat64), rg = torch::zeros_like(rc);
+  torch::Tensor tc = torch::zeros({E, 3}, torch::kFloat64), tg = torch::zeros_like(tc);
+  torch::Tensor pts = torch::zeros({E, N, 6});
+  torch::Tensor local = torch::rand({E, N, 3}, torch::kFloat64) * 0.06 - 0.03;
+  for (int e = 0; e < E; ++e) {
+    const Eigen::Matrix3d Rc = so3::random_uniform(rng).toRotationMatrix();
+    const Eigen::Matrix3d Rg = so3::random_uniform(rng).toRotationMatrix();
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) rc[e][i][j] = Rc(i, j), rg[e][i][j] = Rg(i, j);
+    tc[e] = torch::tensor({0.01 * e, -0.39, 0.6}, torch::kFloat64);
+    tg[e] = torch::tensor({0.0, -0.4, 0.62}, torch::kFloat64);
+  }
+  const torch::Tensor world = torch::matmul(local, rc.transpose(1, 2)) + tc.unsqueeze(1);
+  const torch::Tensor at_goal = torch::matmul(local, rg.transpose(1, 2)) + tg.unsqueeze(1);
+  pts.slice(2, 0, 3).copy_(world);
+  torch::Tensor mask = torch::ones({E, N}, torch::kUInt8);
+  mask[1].slice(0, 40, N).fill_(0);  // padding rows of env 1
+  const torch::Tensor f = flow_features(pts, mask, current_to_goal(rc, tc, rg, tg));
+  ASSERT_EQ(f.sizes(), torch::IntArrayRef({E, N, 6}));
+  const torch::Tensor moved = world + f.slice(2, 3, 6).to(torch::kFloat64);
+  EXPECT_LT((moved - at_goal).abs().max().item<double>(), 1e-6);
+  // xyz: centred on the valid rows, their largest coordinate 1.
+  for (int e = 0; e < E; ++e) {
+    const int valid = e == 0 ? N : 40;
+    const torch::Tensor xyz = f[e].slice(0, 0, valid).slice(1, 0, 3);
+    EXPECT_LT(xyz.mean(0).abs().max().item<double>(), 1e-5) << e;
+    EXPECT_NEAR(xyz.abs().max().item<double>(), 1.0, 1e-6) << e;
+  }
+  // No valid row: zeros. Wrong shapes: refused.
+  const torch::Tensor none = flow_features(pts, torch::zeros({E, N}, torch::kUInt8),
+                                           current_to_goal(rc, tc, rg, tg));
+  EXPECT_EQ(none.abs().max().item<double>(), 0.0);
+  EXPECT_THROW(flow_features(pts, mask.slice(1, 0, 10), current_to_goal(rc, tc, rg, tg)),
+               std::invalid_argument);
+  EXPECT_THROW(flow_features(pts, mask, torch::eye(4).expand({E + 1, 4, 4})),
+               std::invalid_argument);
 }
 
 }  // namespace
