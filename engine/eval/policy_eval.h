@@ -9,7 +9,9 @@
 //
 // Best checkpoint (policy.train with eval.every > 0): PPO's last iterate is not its best, so
 // each validation that reorients more trials than every earlier one (the first always) keeps the
-// policy as artifacts/policy_best.pt with its figures in policy_best.json. A resumed run keeps the
+// policy as artifacts/policy_best.pt with its figures in policy_best.json. The best checkpoint
+// holds the weights, normalisers and header but not Adam's moments (a third of the size, what is
+// shipped); resuming from it continues with fresh moments. A resumed run keeps the
 // best of the run it continues. Under a goal curriculum (engine/sim/goal_curriculum.h) each
 // validation is on its stage's goals, and a later stage ranks above any earlier one.
 #pragma once

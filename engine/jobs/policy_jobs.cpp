@@ -185,7 +185,7 @@ void run_policy_train(const PolicyTrainJobConfig& cfg, RunContext& ctx) {
     eval::report_validation(ctx, iteration, t);
     const bool better = best.improves(t, stage);
     if (better) {
-      runner.save(best.checkpoint_path());
+      runner.save(best.checkpoint_path(), /*with_optimizer=*/false);
       best.record(iteration, t, cfg.eval.seed, stage);
     }
     eval_s += sw.seconds();

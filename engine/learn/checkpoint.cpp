@@ -151,7 +151,8 @@ json read_checkpoint_meta(const std::filesystem::path& path) {
 }
 
 json load_checkpoint(const std::filesystem::path& path, torch::nn::Module& module,
-                     torch::optim::Optimizer* optimizer) {
+                     torch::optim::Optimizer* optimizer, bool* optimizer_loaded) {
+  if (optimizer_loaded) *optimizer_loaded = false;
   torch::serialize::InputArchive archive;
   open(archive, path);
   const json meta = read_meta(archive, path);
@@ -187,10 +188,13 @@ json load_checkpoint(const std::filesystem::path& path, torch::nn::Module& modul
     for (const auto& b : module.named_buffers(/*recurse=*/true)) check(b.key(), b.value());
     if (optimizer) {
       torch::serialize::InputArchive opt_archive;
-      if (!archive.try_read("optimizer", opt_archive))
+      if (archive.try_read("optimizer", opt_archive)) {
+        optimizer->load(opt_archive);
+        check_optimizer_state(*optimizer, path);
+        if (optimizer_loaded) *optimizer_loaded = true;
+      } else if (!optimizer_loaded) {
         throw RunError("checkpoint " + path.string() + " has no optimiser state to resume from");
-      optimizer->load(opt_archive);
-      check_optimizer_state(*optimizer, path);
+      }
     }
   } catch (const RunError&) {
     throw;

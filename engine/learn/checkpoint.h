@@ -21,9 +21,11 @@ json read_checkpoint_meta(const std::filesystem::path& path);
 
 /// Loads what save_checkpoint wrote into `module` (and `optimizer` when non-null) and returns
 /// the meta JSON. Throws RunError naming the file when it is missing, corrupt or does not match
-/// the module's parameters.
+/// the module's parameters, and when it has no optimiser state for `optimizer` -- unless
+/// `optimizer_loaded` is given: then a checkpoint saved without one (a weights-only best
+/// checkpoint) leaves the optimiser as it is and sets *optimizer_loaded = false.
 json load_checkpoint(const std::filesystem::path& path, torch::nn::Module& module,
-                     torch::optim::Optimizer* optimizer);
+                     torch::optim::Optimizer* optimizer, bool* optimizer_loaded = nullptr);
 
 /// An encoder saved by encoder.train / encoder.finetune (a checkpoint whose header holds the
 /// "encoder" architecture), built and loaded. Throws RunError naming the file otherwise.

@@ -151,7 +151,9 @@ bool PpoRunner::train(RunContext& ctx, const std::string& checkpoint_name,
   if (const auto from = ctx.resume_from()) {
     const bool exact = load(*from);
     ctx.log("resumed from " + from->string() + " at iteration " + std::to_string(iteration_) +
-            (exact ? " (env state restored)" : " (env reset: this env cannot save its state)"));
+            (exact ? " (env state restored)" : " (env reset: this env cannot save its state)") +
+            (optimizer_restored_ ? "" : "; the checkpoint holds no Adam state (a best checkpoint): "
+                                        "fresh moments"));
   }
   const int total = cfg_.runner.iterations;
   const bool root = !collective_ || collective_->is_root();
@@ -208,7 +210,7 @@ void PpoRunner::keep_state(std::function<json()> save, std::function<void(const 
   load_job_state_ = std::move(load);
 }
 
-void PpoRunner::save(const std::filesystem::path& path) const {
+void PpoRunner::save(const std::filesystem::path& path, bool with_optimizer) const {
   RunnerState state(model_, gen_.get_state(), actor_obs_, critic_obs_);
   json meta = {{"format", kPolicyCheckpointFormat},
                {"iteration", iteration_},
@@ -226,7 +228,7 @@ void PpoRunner::save(const std::filesystem::path& path) const {
   for (const auto& e : window_) meta["episode_window"].push_back(to_json(e));
   if (const auto* r = dynamic_cast<const ResumableEnv*>(&env_)) meta["env_state"] = r->save_state();
   if (save_job_state_) meta["job_state"] = save_job_state_();
-  save_checkpoint(path, *state, &ppo_->optimizer(), meta);
+  save_checkpoint(path, *state, with_optimizer ? &ppo_->optimizer() : nullptr, meta);
 }
 
 bool PpoRunner::load(const std::filesystem::path& path) {
@@ -242,7 +244,7 @@ bool PpoRunner::load(const std::filesystem::path& path) {
   }
   auto rng = gen_.get_state();
   RunnerState state(model_, rng, actor_obs_.clone(), critic_obs_.clone());
-  const json meta = load_checkpoint(path, *state, &ppo_->optimizer());
+  const json meta = load_checkpoint(path, *state, &ppo_->optimizer(), &optimizer_restored_);
   const auto buffers = state->named_buffers(/*recurse=*/false);
   gen_.set_state(buffers["rng_state"]);
   iteration_ = meta.at("iteration").get<int>();

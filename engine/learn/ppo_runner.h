@@ -73,10 +73,14 @@ class PpoRunner {
              const std::function<void(const IterationStats&)>& on_iteration = {});
 
   /// Checkpoint: actor-critic + normalisers, Adam, iteration, lr, sampling RNG, current
-  /// observations, episode window and (ResumableEnv) the env state.
-  void save(const std::filesystem::path& path) const;
+  /// observations, episode window and (ResumableEnv) the env state. Without `with_optimizer`
+  /// Adam's moments (two thirds of the file) are left out: the best checkpoint, which is what
+  /// evaluation and shipping read.
+  void save(const std::filesystem::path& path, bool with_optimizer = true) const;
   /// Restores what save() wrote. Returns true when the env state was restored too (exact resume).
+  /// A checkpoint without Adam's state continues with fresh moments (optimizer_restored() false).
   bool load(const std::filesystem::path& path);
+  bool optimizer_restored() const { return optimizer_restored_; }
 
   /// Data parallel over `c`'s ranks (engine/learn/collective.h), each with its own `env` (seeded
   /// apart by the caller): every rank takes rank 0's parameters and normalisers, draws its own
@@ -110,6 +114,7 @@ class PpoRunner {
   torch::Tensor actor_obs_, critic_obs_;  ///< current (E, Da), (E, Dc)
   std::deque<FinishedEpisode> window_;    ///< last 100 finished episodes
   int iteration_ = 0;
+  bool optimizer_restored_ = true;
   std::shared_ptr<Collective> collective_;
   std::function<json()> save_job_state_;
   std::function<void(const json&)> load_job_state_;

@@ -392,33 +392,44 @@ PoseEstimate PoseTracker::update(const PointCloud& observed) {
   const PoseEstimatorConfig& c = estimator_->config();
   const double t0 = now_s();
   ++calls_;
+  ++since_global_;
   PoseEstimate e;
   if (has_last_) {
     e = estimator_->refine(observed, last_.pose, c.track_max_distance_m);
-    const double jump =
-        e.ok ? Eigen::AngleAxisd(last_.pose.linear().transpose() * e.pose.linear()).angle() : 0;
-    if (e.ok && e.fitness >= c.reinit_fitness && jump <= c.reinit_jump_rad) {
+    if (e.points < c.min_points) return e;  // nothing to register: keep the last estimate
+    const bool plausible =
+        e.ok &&
+        Eigen::AngleAxisd(last_.pose.linear().transpose() * e.pose.linear()).angle() <=
+            c.reinit_jump_rad;
+    if (plausible && e.fitness >= c.reinit_fitness) {
       last_ = e;
       return e;
     }
-    if (e.points < c.min_points) {  // nothing to register: keep the last estimate
+    // Below the bar: search globally again, at most every reinit_interval updates (a search
+    // costs a hundred tracking steps); in between keep following.
+    if (since_global_ < c.reinit_interval) {
+      if (plausible) {
+        last_ = e;
+      } else if (e.ok) {
+        e.ok = false;
+        e.stage = EstimateStage::kFailed;
+        e.failure = "the tracked pose jumped more than reinit_jump_rad";
+      }
       return e;
     }
+    if (!plausible) e.ok = false;
   }
-  const double spent = e.seconds;
+  since_global_ = 0;
   PoseEstimate g = estimator_->global(observed, std::uint64_t(calls_));
   ++globals_;
   g.seconds = now_s() - t0;
-  (void)spent;
+  // A plausible tracked estimate that was merely below the fitness bar may beat the new search.
+  if (e.ok && (!g.ok || e.fitness >= g.fitness)) {
+    e.seconds = g.seconds;
+    last_ = e;
+    return e;
+  }
   if (g.ok) {
-    // A tracked estimate that was merely below the fitness bar may still beat the new search.
-    if (e.ok && e.fitness > g.fitness && Eigen::AngleAxisd(last_.pose.linear().transpose() *
-                                                           e.pose.linear()).angle() <=
-                                             c.reinit_jump_rad) {
-      e.seconds = g.seconds;
-      last_ = e;
-      return e;
-    }
     last_ = g;
     has_last_ = true;
   }

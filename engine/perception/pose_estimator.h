@@ -10,11 +10,14 @@
 //    6-d nearest-neighbour metric, rgb x colour_weight): the cube and the can are geometrically
 //    symmetric, and only their colour patterns tell the 24 (cube) or infinitely many (can)
 //    geometric fits apart; a geometric score picks one of them at random.
-//  * refine: point-to-plane ICP (or GICP) from the global result or from a given start, with the
-//    correspondences found in the same colour-aware metric. PCL's defaults (10 iterations, an
-//    unbounded correspondence distance) are replaced by the config's.
+//  * refine: point-to-plane ICP from the global result or from a given start: correspondences
+//    in the same colour-aware metric (one batched FLANN query per iteration), each step solved by
+//    PCL's linearised point-to-plane estimator on the model's normals; or PCL's GICP (geometric
+//    correspondences; measured worse and slower on the cube, `reorient bench estimator`). PCL's
+//    ICP defaults (10 iterations, an unbounded correspondence distance) are not used.
 //  * track (PoseTracker): refine from the previous step's estimate; global again when the
-//    fitness falls below reinit_fitness, the rotation jumps implausibly, or there is none yet.
+//    fitness falls below reinit_fitness or the rotation jumps implausibly (at most every
+//    reinit_interval updates, keeping the better of the two), or there is none yet.
 // Fitness is the fraction of the (downsampled) observed points within inlier_distance_m of a
 // model point in the 6-d metric; rmse the xyz distance of those inliers.
 //
@@ -56,6 +59,7 @@ struct PoseEstimatorConfig {
   double track_max_distance_m = 0.008;  ///< tracking: correspondence distance
   double reinit_fitness = 0.6;          ///< tracking: global again below this fitness
   double reinit_jump_rad = 0.6;         ///< tracking: global again when a step rotates more
+  int reinit_interval = 10;             ///< tracking: updates between global searches at most
   int min_points = 20;                  ///< fewer observed points (downsampled): failure
 
   template <class V>
@@ -87,6 +91,9 @@ struct PoseEstimatorConfig {
       Rule().ge(0).le(1));
     v("reinit_jump_rad", reinit_jump_rad, "tracking: global again when one step rotates more (rad)",
       Rule().gt(0));
+    v("reinit_interval", reinit_interval,
+      "tracking: a global search again at most every this many updates (1 = whenever needed)",
+      Rule().ge(1).le(100000));
     v("min_points", min_points, "observed points (after the voxel grid) below which it fails",
       Rule().ge(3));
   }
@@ -144,7 +151,7 @@ class PoseTracker {
   /// The estimate of this step. A failure keeps the last good pose in last().
   PoseEstimate update(const PointCloud& observed);
   /// Forget the last estimate (a new episode): the next update is global.
-  void reset() { has_last_ = false; calls_ = 0; }
+  void reset() { has_last_ = false; calls_ = 0; since_global_ = 1 << 30; }
   bool has_last() const { return has_last_; }
   /// The last good estimate (meaningful when has_last()).
   const PoseEstimate& last() const { return last_; }
@@ -155,6 +162,7 @@ class PoseTracker {
   PoseEstimate last_;
   bool has_last_ = false;
   long calls_ = 0;
+  long since_global_ = 1 << 30;  ///< updates since the last global search
   int globals_ = 0;
 };
 

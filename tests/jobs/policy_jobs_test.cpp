@@ -255,6 +255,20 @@ TEST(PolicyJobs, TrainingEvaluationKeepsTheBestCheckpoint) {
     if (e.second > top) top = e.second, top_it = e.first;
   EXPECT_EQ(after["iteration"], top_it);
   EXPECT_TRUE(fs::exists(more.artifacts_dir() / "policy_best.pt"));
+
+  // The best checkpoint leaves Adam's moments out (it is what gets shipped); a run resumed
+  // from it continues with fresh ones.
+  EXPECT_LT(fs::file_size(ctx.artifacts_dir() / "policy_best.pt"),
+            fs::file_size(ctx.artifacts_dir() / "policy.pt"));
+  config["ppo"]["runner"]["iterations"] = int(want.first) + 1;
+  MemoryContext from_best(fs::temp_directory_path() / "reorient_policy_train_from_best");
+  from_best.resume = ctx.artifacts_dir() / "policy_best.pt";
+  r.find("policy.train")->run(r.validate({{"kind", "policy.train"}, {"config", config}}).config,
+                              from_best);
+  EXPECT_TRUE(fs::exists(from_best.artifacts_dir() / "policy.pt"));
+  bool said = false;
+  for (const auto& line : from_best.logs) said |= line.find("fresh moments") != std::string::npos;
+  EXPECT_TRUE(said);
 }
 
 // The goal curriculum inside policy.train: goals "relative" by 0 rad are reached at once, so
