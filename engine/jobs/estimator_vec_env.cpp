@@ -102,6 +102,15 @@ PointCloud EstimatorVecEnv::observed(int e) const {
   return cloud;
 }
 
+PointCloud EstimatorVecEnv::model_at_estimate(int e) const {
+  const perception::PoseTracker& t = tracker(e);
+  if (!t.has_last()) return {};
+  PointCloud model = estimator_->model_cloud();
+  const Eigen::Isometry3f pose = t.last().pose.cast<float>();
+  for (std::size_t i = 0; i < model.size(); ++i) model.xyz(i) = pose * Eigen::Vector3f(model.xyz(i));
+  return model;
+}
+
 Eigen::Isometry3d EstimatorVecEnv::truth(int e) {
   return observer_.shift().cast<double>() * sim_.pool().env(e).poses().object;
 }

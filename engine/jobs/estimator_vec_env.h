@@ -72,6 +72,11 @@ class EstimatorVecEnv : public learn::VecEnv {
   PointCloud observed(int e) const;
   /// Env e's true object pose in the rig frame (the estimates' frame).
   Eigen::Isometry3d truth(int e);
+  /// Env e's tracker (its last pose, rig frame).
+  const perception::PoseTracker& tracker(int e) const { return trackers_.at(std::size_t(e)); }
+  /// The estimator's model points at env e's estimated pose (rig frame; empty without one): what
+  /// the dashboard overlays on the observed cloud.
+  PointCloud model_at_estimate(int e) const;
 
  private:
   learn::VecStep finish(learn::VecStep s, const std::vector<bool>& restarted);

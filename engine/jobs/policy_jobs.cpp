@@ -350,6 +350,13 @@ void run_policy_eval(const PolicyEvalJobConfig& cfg, RunContext& ctx) {
     };
     auto on_step = [&](int t, const std::vector<bool>& done) {
       on_vision_step(t, done);
+      // The estimator: trial 0's observed cloud and the model at its estimated pose.
+      if (penv.estimated && !done[0] && cfg.frame_every > 0 && t % cfg.frame_every == 0) {
+        const PointCloud observed = penv.estimated->observed(0);
+        const PointCloud model = penv.estimated->model_at_estimate(0);
+        ctx.snapshot({Snapshot::Kind::kCloud, "registration_" + object, t,
+                      "application/x-reorient-cloud", encode_clouds({&observed, &model})});
+      }
       if (!viewer) return;
       if (cfg.frame_every > 0 && t % cfg.frame_every == 0)
         ctx.snapshot(viewer->snapshot(penv.pool().env(0), snap_name, t));

@@ -728,6 +728,7 @@ TEST(PolicyJobs, TeacherEvaluatesOnEstimatedPosesAndOthersAreRefused) {
   c["video_trials"] = 0;
   c["frame_every"] = 0;
   c["pose_source"] = "estimator";
+  c["frame_every"] = 5;
   MemoryContext ctx(fs::temp_directory_path() / "reorient_estimator_policy_eval");
   r.find("policy.eval")->run(r.validate(spec).config, ctx);
   EXPECT_EQ(ctx.summary_json["pose_source"], "estimator");
@@ -739,6 +740,10 @@ TEST(PolicyJobs, TeacherEvaluatesOnEstimatedPosesAndOthersAreRefused) {
   // The cube is tracked within a few degrees from its colours.
   EXPECT_LT(pe["rot_err"]["median"].get<double>(), 0.1);
   EXPECT_LT(pe["trans_err_mm"]["median"].get<double>(), 5.0);
+  // Trial 0's registration (observed cloud, model at the estimate) for the dashboard.
+  int registrations = 0;
+  for (const auto& snap : ctx.snapshots) registrations += snap.name == "registration_rubiks_cube";
+  EXPECT_GT(registrations, 0);
 
   // A policy that reads clouds has no pose fields to replace.
   json student = json::parse(
