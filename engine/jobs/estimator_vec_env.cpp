@@ -123,8 +123,6 @@ learn::VecStep EstimatorVecEnv::finish(learn::VecStep s, const std::vector<bool>
   std::vector<const EnvData*> envs(static_cast<std::size_t>(E));
   for (int e = 0; e < E; ++e) envs[e] = &pool.env(e);
   last_ = observer_.observe(envs);
-  const Eigen::Isometry3d shift = observer_.shift().cast<double>();
-  const Eigen::Isometry3d unshift = shift.inverse();
   torch::Tensor actor = s.actor_obs.contiguous();
   const int dim = int(actor.size(1));
   std::vector<EstimateRecord> step(static_cast<std::size_t>(E));
@@ -133,7 +131,7 @@ learn::VecStep EstimatorVecEnv::finish(learn::VecStep s, const std::vector<bool>
     if (restarted[std::size_t(e)]) tracker.reset();
     const perception::PoseEstimate est = tracker.update(observed(int(e)));
     const EnvData& env = *envs[std::size_t(e)];
-    const Eigen::Isometry3d truth = shift * env.poses().object;  // rig frame
+    const Eigen::Isometry3d truth = this->truth(int(e));  // rig frame
     EstimateRecord& r = step[std::size_t(e)];
     r.env = int(e);
     r.episode_step = env.episode_steps();
@@ -147,7 +145,8 @@ learn::VecStep EstimatorVecEnv::finish(learn::VecStep s, const std::vector<bool>
       r.rot_err_sym = perception::rotation_error(pose.linear(), truth.linear(), symmetry_);
       r.trans_err = (pose.translation() - truth.translation()).norm();
       if (substitute_) {
-        write_object_pose_fields(pool.task(), env.goal(), unshift * pose,
+        write_object_pose_fields(pool.task(), env.goal(),
+                                 observer_.shift().cast<double>().inverse() * pose,
                                  actor.data_ptr<float>() + e * dim);
         r.substituted = true;
       }
